@@ -1,0 +1,5 @@
+import sys
+
+from roadviz.cli import main
+
+sys.exit(main())

@@ -1,0 +1,68 @@
+"""The ``roadviz`` command line: one subcommand per module in this package.
+
+Each command module exposes ``register(subparsers)``, which adds its parser and sets
+``func`` (called with the parsed namespace, returning an exit status). User errors
+(:class:`~roadviz.errors.InputError`) are printed as one line on stderr with exit
+status 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from roadviz.errors import InputError
+
+#: Command modules, in the order ``--help`` lists them.
+COMMANDS = (
+    "roadviz.cli.profile_cmd",
+    "roadviz.cli.iri_cmd",
+    "roadviz.cli.modes_cmd",
+    "roadviz.cli.run_cmd",
+    "roadviz.cli.sweep_cmd",
+    "roadviz.cli.reproduce_cmd",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line with exit status 2."""
+
+    def error(self, message: str):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="roadviz",
+        description="Road damage from the dynamic wheel forces of heavy vehicles.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        status = args.func(args)
+    except InputError as exc:
+        print(f"roadviz: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("roadviz: interrupted", file=sys.stderr)
+        return 130
+    return int(status or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
