@@ -1,0 +1,214 @@
+"""Fused reductions of eq. 19 (§3.1.3, DESIGN §5): criteria without station histories.
+
+* :func:`window_peaks` — ``out[k, w] = max_{n ∈ [start[k,w], stop[k,w])} φ(x_k, t_n)``,
+  parallel over (station, window); each response is computed and dropped.
+* :func:`window_power_sum` — ``out[k] = Σ_w max(peak_kw, 0)^b / a`` (Miner's sum of
+  §2.4), parallel over stations, accumulated in float64.
+
+Operands as in :mod:`kernels.superposition`; no ``ti.init``, no globals.
+"""
+
+
+import functools
+
+import numpy as np
+import taichi as ti
+
+from kernels.superposition import DTYPES, check_operands, make_response_at
+
+
+@functools.cache
+def _peaks_kernel(dtype_name: str):
+    real = DTYPES[np.dtype(dtype_name)]
+    response_at = make_response_at(dtype_name)
+
+    @ti.kernel
+    def peaks(
+        kv: ti.types.ndarray(dtype=real, ndim=2),
+        forces: ti.types.ndarray(dtype=real, ndim=2),
+        u0: ti.types.ndarray(dtype=ti.f64, ndim=2),
+        step: ti.f64,
+        scale: real,
+        start: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        stop: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        out: ti.types.ndarray(dtype=real, ndim=2),
+    ):
+        for k, w in ti.ndrange(out.shape[0], out.shape[1]):
+            best = scale * response_at(kv, forces, u0, step, k, start[k, w])
+            for n in range(start[k, w] + 1, stop[k, w]):
+                best = ti.max(best, scale * response_at(kv, forces, u0, step, k, n))
+            out[k, w] = best
+
+    return peaks
+
+
+@functools.cache
+def _power_kernel(dtype_name: str):
+    real = DTYPES[np.dtype(dtype_name)]
+    response_at = make_response_at(dtype_name)
+
+    @ti.kernel
+    def power_sum(
+        kv: ti.types.ndarray(dtype=real, ndim=2),
+        forces: ti.types.ndarray(dtype=real, ndim=2),
+        u0: ti.types.ndarray(dtype=ti.f64, ndim=2),
+        step: ti.f64,
+        scale: real,
+        start: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        stop: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        exponent: ti.f64,
+        inv_coefficient: ti.f64,
+        out: ti.types.ndarray(dtype=ti.f64, ndim=1),
+    ):
+        for k in range(out.shape[0]):
+            total = ti.cast(0.0, ti.f64)
+            for w in range(start.shape[1]):
+                best = scale * response_at(kv, forces, u0, step, k, start[k, w])
+                for n in range(start[k, w] + 1, stop[k, w]):
+                    best = ti.max(best, scale * response_at(kv, forces, u0, step, k, n))
+                if best > 0:
+                    total += ti.pow(ti.cast(best, ti.f64), exponent)
+            out[k] = total * inv_coefficient
+
+    return power_sum
+
+
+def _windows(start, stop, n_stations: int, n_steps: int):
+    start = np.ascontiguousarray(start, dtype=np.int32)
+    stop = np.ascontiguousarray(stop, dtype=np.int32)
+    if start.shape != stop.shape or start.ndim != 2 or start.shape[0] != n_stations:
+        raise ValueError("start and stop must both be [n_stations, n_windows]")
+    if start.size and (start.min() < 0 or stop.max() > n_steps or np.any(stop <= start)):
+        raise ValueError("windows must satisfy 0 <= start < stop <= n_steps")
+    return start, stop
+
+
+def window_power_sum(
+    kv, forces, u0, step, scale, start, stop, exponent, coefficient, out
+) -> None:
+    """``out[k] = Σ_w max(peak_kw, 0)^exponent / coefficient`` into float64 ``out``
+    `[n_stations]`."""
+    kv, forces, u0 = check_operands(kv, forces, u0)
+    start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
+    if out.dtype != np.float64 or out.shape != (u0.shape[0],) or not out.flags.c_contiguous:
+        raise ValueError("out must be C-contiguous float64 [n_stations]")
+    _power_kernel(kv.dtype.name)(
+        kv, forces, u0, float(step), float(scale), start, stop,
+        float(exponent), 1.0 / float(coefficient), out,
+    )
+
+
+TILE = 8
+
+
+@functools.cache
+def _peaks_tiled_kernel(dtype_name: str, tile: int):
+    """Window peaks for tiles of ``tile`` stations that share their ``K_V`` rows.
+
+    In a tile, station ``s`` starts its window ``s·delta`` steps after station 0 and sits
+    ``s·delta·step`` rows further along, so at window step ``m`` all use row
+    ``base_i − step·m`` of ``K_V`` exactly: ``acc[s] += K[g, j] p_i[n_s + m − j]``, one
+    row load for ``tile`` outputs (a station-tile × time-tile product, DESIGN §5).
+    """
+    real = DTYPES[np.dtype(dtype_name)]
+
+    @ti.kernel
+    def peaks_tiled(
+        kv: ti.types.ndarray(dtype=real, ndim=2),
+        forces: ti.types.ndarray(dtype=real, ndim=2),
+        base: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        first: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        delta: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        width: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        step: ti.i32,
+        scale: real,
+        out: ti.types.ndarray(dtype=real, ndim=3),
+    ):
+        n_rows = kv.shape[0]
+        n_taps = kv.shape[1]
+        for t, w in ti.ndrange(out.shape[0], out.shape[1]):
+            n0 = first[t, w]
+            d = delta[t, w]
+            best = ti.Vector([-ti.math.inf] * tile, dt=real)
+            for m in range(width[t, w]):
+                acc = ti.Vector([0.0] * tile, dt=real)
+                n = n0 + m
+                for i in range(forces.shape[0]):
+                    g = base[t, w, i] - step * m
+                    if g >= 0 and g < n_rows - 1:
+                        jlim = ti.min(n + 1, n_taps)  # p index >= 0 for every s
+                        for j in range(jlim):
+                            kij = kv[g, j]
+                            for s in ti.static(range(tile)):
+                                acc[s] += kij * forces[i, n + s * d - j]
+                        for j in range(jlim, n_taps):
+                            kij = kv[g, j]
+                            for s in ti.static(range(tile)):
+                                acc[s] += kij * forces[i, ti.max(n + s * d - j, 0)]
+                for s in ti.static(range(tile)):
+                    best[s] = ti.max(best[s], scale * acc[s])
+            for s in ti.static(range(tile)):
+                out[t, w, s] = best[s]
+
+    return peaks_tiled
+
+
+def _tiles(u0, step, start, stop, tile):
+    """Tiles of ``tile`` consecutive stations whose rows are shared (see above)."""
+    n_st, n_win = start.shape
+    n_t = n_st // tile
+    if n_t == 0 or step != round(step) or np.any(u0 != np.rint(u0)):
+        return None
+    k = n_t * tile
+    st = start[:k].reshape(n_t, tile, n_win).astype(np.int64)
+    width = (stop[:k] - start[:k]).reshape(n_t, tile, n_win)
+    d = st[:, 1:2] - st[:, :1] if tile > 1 else np.zeros_like(st[:, :1])
+    rows = u0[:k].reshape(n_t, tile, -1)[:, :, None, :] - step * st[..., None]  # [t, s, w, i]
+    ok = (
+        np.all(st - st[:, :1] == np.arange(tile)[None, :, None] * d, axis=1)
+        & np.all(width == width[:, :1], axis=1)
+        & np.all(rows == rows[:, :1], axis=(1, 3))
+        & (d[:, 0] >= 0)
+    )  # [t, w]
+    good = np.all(ok, axis=1)
+    return good, st[:, 0], d[:, 0], width[:, 0], rows[:, 0]
+
+
+def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
+    """Per-window peaks into ``out`` `[n_stations, n_windows]` (``kv``'s dtype).
+
+    ``start``, ``stop`` : int `[n_stations, n_windows]`, step ranges ``[start, stop)``.
+    Tiles of stations that share their ``K_V`` rows (stations on the ``VΔt`` grid, windows
+    moving with the vehicle) run the tiled kernel; the others the general one.
+    """
+    kv, forces, u0 = check_operands(kv, forces, u0)
+    start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
+    if out.dtype != kv.dtype or out.shape != start.shape or not out.flags.c_contiguous:
+        raise ValueError("out must be C-contiguous [n_stations, n_windows] of kv's dtype")
+    tiles = _tiles(u0, step, start, stop, TILE)
+    rest = np.ones(u0.shape[0], dtype=bool)
+    if tiles is not None and tiles[0].any():
+        good, first, delta, width, base = tiles
+        sel = np.nonzero(good)[0]
+        tout = np.empty((sel.size, start.shape[1], TILE), dtype=kv.dtype)
+        _peaks_tiled_kernel(kv.dtype.name, TILE)(
+            kv, forces,
+            np.ascontiguousarray(base[sel], dtype=np.int32),
+            np.ascontiguousarray(first[sel], dtype=np.int32),
+            np.ascontiguousarray(delta[sel], dtype=np.int32),
+            np.ascontiguousarray(width[sel], dtype=np.int32),
+            int(round(step)), float(scale), tout,
+        )
+        idx = (sel[:, None] * TILE + np.arange(TILE)[None, :]).ravel()
+        out[idx] = tout.transpose(0, 2, 1).reshape(-1, start.shape[1])
+        rest[idx] = False
+    if rest.all():
+        _peaks_kernel(kv.dtype.name)(kv, forces, u0, float(step), float(scale), start, stop, out)
+    elif rest.any():
+        k = np.nonzero(rest)[0]
+        sub = np.empty((k.size, start.shape[1]), dtype=kv.dtype)
+        _peaks_kernel(kv.dtype.name)(
+            kv, forces, np.ascontiguousarray(u0[k]), float(step), float(scale),
+            np.ascontiguousarray(start[k]), np.ascontiguousarray(stop[k]), sub,
+        )
+        out[k] = sub

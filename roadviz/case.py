@@ -1,0 +1,144 @@
+"""A case: vehicle × road profile × pavement × speed × settings (DESIGN §1).
+
+A :class:`Case` is a frozen, hashable description; :meth:`Case.key` is a hash of its full
+definition, including the contents of the parameter files it names, so a sweep can tell
+finished cases from unfinished ones and never confuses two different definitions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from roadviz.errors import InputError
+from roadviz.paths import dataset
+
+BACKENDS = ("taichi", "numpy")
+SHIPPED_VEHICLES = ("tandem-leaf", "tandem-air", "quarter-car")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Numerical settings of a case (the paper's values by default, §5).
+
+    Attributes
+    ----------
+    random_spacing_s : float
+        Station spacing on random and measured profiles over speed: ``Δx = V·0.01`` m
+        (the paper's ``V/100``).
+    step_spacing_s : float
+        Station spacing on deterministic profiles over speed (``V/300``, §5).
+    strain_spacing_m : float
+        Largest station spacing for the strain criterion (150 mm, §5.3). One station grid
+        serves all four criteria, at the finer of the two spacings, so every criterion is
+        sampled at least as finely as in the paper.
+    response_dx_m : float
+        Largest distance the vehicle moves in one time step of the pavement-response
+        histories; the step is a whole fraction of the station spacing so that station and
+        time grids align.
+    vehicle_dt_s : float
+        Output time step of the vehicle simulation.
+    settle_s : float
+        Start-up transient excluded from the statistics on profiles that are not flat at
+        the start (the vehicle starts in static equilibrium, §2.5's "steady region").
+    backend : str
+        ``"taichi"`` or ``"numpy"`` for the superposition.
+    """
+
+    random_spacing_s: float = 0.01
+    step_spacing_s: float = 1.0 / 300.0
+    strain_spacing_m: float = 0.15
+    response_dx_m: float = 0.05
+    vehicle_dt_s: float = 0.001
+    settle_s: float = 2.0
+    backend: str = "taichi"
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if f.name == "backend":
+                continue
+            v = getattr(self, f.name)
+            ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if f.name == "settle_s" else v > 0)
+            if not ok:
+                raise InputError(f"setting {f.name} = {v!r}; allowed: a finite number > 0")
+        if self.backend not in BACKENDS:
+            raise InputError(f"backend '{self.backend}' is unknown; allowed: {', '.join(BACKENDS)}")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the pipeline.
+
+    Attributes
+    ----------
+    profile : str
+        A profile spec (``paper-1``, ``paper-2``, ``step-12mm``, ``flat``, ``iso:A``…) or a
+        path to a measured profile.
+    speed_mps : float
+        Constant vehicle speed, m/s.
+    seed : int
+        Seed of a random profile.
+    length_m : float or None
+        Profile length; ``None`` picks 250 m for random profiles and 60 m otherwise.
+    dx_m : float
+        Profile sample spacing.
+    vehicle, pavement, damage : str
+        A shipped vehicle name or a TOML path; pavement and damage-constant TOML paths.
+    settings : Settings
+    """
+
+    profile: str
+    speed_mps: float
+    seed: int = 0
+    length_m: float | None = None
+    dx_m: float = 0.05
+    vehicle: str = "tandem-leaf"
+    pavement: str = str(dataset("pavements", "flexible.toml"))
+    damage: str = str(dataset("damage", "cebon1986.toml"))
+    settings: Settings = field(default_factory=Settings)
+
+    def __post_init__(self):
+        v = self.speed_mps
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise InputError(f"speed {v!r} m/s; allowed: a finite number > 0")
+        if self.length_m is not None and not (math.isfinite(self.length_m) and self.length_m > 0):
+            raise InputError(f"profile length {self.length_m!r} m; allowed: a finite number > 0")
+        if not (math.isfinite(self.dx_m) and self.dx_m > 0):
+            raise InputError(f"profile spacing {self.dx_m!r} m; allowed: a finite number > 0")
+
+    @property
+    def vehicle_path(self) -> Path:
+        if self.vehicle in SHIPPED_VEHICLES:
+            return dataset("vehicles", f"{self.vehicle}.toml")
+        return Path(self.vehicle)
+
+    def definition(self) -> dict:
+        """The full definition as plain JSON-able data (file contents hashed)."""
+        d = dataclasses.asdict(self)
+        d["files"] = {
+            name: _file_digest(path)
+            for name, path in (
+                ("vehicle", self.vehicle_path),
+                ("pavement", Path(self.pavement)),
+                ("damage", Path(self.damage)),
+                ("profile", Path(self.profile)),
+            )
+            if path.is_file()
+        }
+        return d
+
+    def key(self) -> str:
+        """A 16-hex-digit hash of :meth:`definition`."""
+        text = json.dumps(self.definition(), sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def label(self) -> str:
+        return f"{Path(self.profile).name} seed {self.seed} at {self.speed_mps:g} m/s ({self.vehicle})"
+
+
+def _file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]

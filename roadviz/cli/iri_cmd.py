@@ -1,0 +1,62 @@
+"""``roadviz iri FILE``: the International Roughness Index of a profile (ASTM E1926)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from roadviz.iri import iri, iri_segments, segment_edges_m
+from roadviz.road import read_profile
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "iri",
+        help="IRI of a profile file in m/km (ASTM E1926), whole and per segment",
+        description=(
+            "Print the International Roughness Index (ASTM E1926 golden quarter car at "
+            "80 km/h) of a measured profile (text/CSV x,z or ERD) in m/km."
+        ),
+    )
+    p.add_argument("file", metavar="FILE", help="profile file (.csv/.txt two columns, or .erd)")
+    p.add_argument(
+        "--segment-m",
+        type=float,
+        default=None,
+        help="also report the IRI of consecutive segments of this length (m)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print a JSON object {iri_m_per_km, length_m, segments: [...]}",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    prof = read_profile(args.file)
+    total = iri(prof)
+    segments = []
+    if args.segment_m is not None:
+        edges = segment_edges_m(prof, args.segment_m)
+        values = iri_segments(prof, args.segment_m)
+        segments = [
+            {"start_m": float(a), "stop_m": float(b), "iri_m_per_km": float(v) if v == v else None}
+            for a, b, v in zip(edges[:-1], edges[1:], values, strict=True)
+        ]
+    if args.json:
+        doc = {
+            "file": str(args.file),
+            "length_m": prof.length_m,
+            "dx_m": prof.dx_m,
+            "iri_m_per_km": total,
+            "segments": segments,
+        }
+        print(json.dumps(doc))
+        return 0
+    print(f"IRI {total:.3f} m/km  ({args.file}, {prof.length_m:g} m at {prof.dx_m:g} m)")
+    for s in segments:
+        v = s["iri_m_per_km"]
+        shown = f"{v:8.3f}" if v is not None else "     n/a"
+        print(f"  {s['start_m']:10.2f} - {s['stop_m']:10.2f} m   {shown} m/km")
+    return 0

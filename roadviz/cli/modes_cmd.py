@@ -1,0 +1,48 @@
+"""``roadviz modes [--vehicle FILE] [--json]``: natural modes of the linearised vehicle
+(§4.3, Table 1)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from roadviz.vehicle import SHIPPED, default_vehicle, load_vehicle, vehicle_path
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "modes",
+        help="natural frequencies, damping ratios and mode shapes of the linearised vehicle",
+        description=(
+            "Linearise the vehicle about its static state (equivalent linear springs and "
+            "dashpots, §4.3) and list its natural modes, highest frequency first: "
+            "f_n = |lambda| / 2 pi and zeta = -Re(lambda) / |lambda| (Table 1's notes)."
+        ),
+    )
+    p.add_argument(
+        "--vehicle",
+        metavar="FILE",
+        default=None,
+        help=f"vehicle TOML file or shipped name ({', '.join(SHIPPED)}; default tandem-leaf)",
+    )
+    p.add_argument("--json", action="store_true", help="print a JSON list of modes")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.vehicle is None:
+        vehicle = default_vehicle()
+    elif args.vehicle in SHIPPED and not Path(args.vehicle).exists():
+        vehicle = load_vehicle(vehicle_path(args.vehicle))
+    else:
+        vehicle = load_vehicle(args.vehicle)
+    modes = vehicle.modes()
+    if args.json:
+        print(json.dumps([m.as_dict() for m in modes], indent=2))
+        return 0
+    print(f"{vehicle.name}: natural modes of the linearised model (§4.3, Table 1)")
+    print(f"{'f (Hz)':>8}  {'zeta':>6}  mode")
+    for m in modes:
+        print(f"{m.frequency_hz:8.2f}  {m.damping_ratio:6.3f}  {m.description}")
+    return 0

@@ -1,0 +1,110 @@
+"""Options shared by ``roadviz run``, ``sweep`` and ``reproduce``, and their parsing."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from roadviz.case import BACKENDS, Case, Settings
+from roadviz.errors import InputError
+from roadviz.paths import dataset
+from roadviz.tables import FORMATS
+
+
+def add_case_options(p: argparse.ArgumentParser, *, profile: bool = True) -> None:
+    p.add_argument("--vehicle", default="tandem-leaf",
+                   help="shipped vehicle (tandem-leaf, tandem-air, quarter-car) or a TOML file")
+    p.add_argument("--pavement", default=str(dataset("pavements", "flexible.toml")),
+                   help="pavement TOML file (default: the shipped flexible pavement)")
+    p.add_argument("--damage", default=str(dataset("damage", "cebon1986.toml")),
+                   help="damage-constant TOML file (default: the paper's constants)")
+    p.add_argument("--seed", default="0", help="seed of random profiles (default 0)")
+    p.add_argument("--length-m", default=None,
+                   help="profile length, m (default 250 for random profiles, 60 otherwise)")
+    p.add_argument("--backend", default="taichi", help=f"superposition backend: {'|'.join(BACKENDS)}")
+    p.add_argument("--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}")
+
+
+def parse_float(text: str, name: str, *, positive: bool = True) -> float:
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} '{text}' is not a number; allowed: a number > 0") from None
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise InputError(f"{name} {text}; allowed: a finite number > 0")
+    return v
+
+
+def parse_int(text: str, name: str) -> int:
+    try:
+        return int(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} '{text}' is not an integer") from None
+
+
+def parse_speeds(text: str) -> list[float]:
+    """``5:40:1`` (start:stop:step, stop included) or ``10,20,30`` → speeds in m/s."""
+    text = text.strip()
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise InputError(f"--speeds-mps '{text}' is malformed; allowed: START:STOP:STEP or V1,V2,...")
+        start, stop, step = (parse_float(p, "--speeds-mps", positive=True) for p in parts)
+        if stop < start:
+            raise InputError(f"--speeds-mps '{text}': STOP {stop:g} is below START {start:g}")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if n > 10000:
+            raise InputError(f"--speeds-mps '{text}' gives {n} speeds; allowed: at most 10000")
+        return [round(start + i * step, 9) for i in range(n)]
+    speeds = [parse_float(p, "--speeds-mps") for p in text.split(",") if p.strip()]
+    if not speeds:
+        raise InputError(f"--speeds-mps '{text}' is empty; allowed: START:STOP:STEP or V1,V2,...")
+    return speeds
+
+
+def check_choices(args) -> None:
+    if args.backend not in BACKENDS:
+        raise InputError(f"--backend '{args.backend}' is unknown; allowed: {', '.join(BACKENDS)}")
+    if args.fmt not in FORMATS:
+        raise InputError(f"--format '{args.fmt}' is unknown; allowed: {', '.join(FORMATS)}")
+
+
+def check_profile_spec(spec: str) -> None:
+    """Refuse an unknown spec or a missing file before anything runs."""
+    from roadviz.road import spec_kind
+
+    spec_kind(spec)
+
+
+def check_files(args) -> None:
+    """Load the vehicle, pavement and damage files once, so their errors come first."""
+    from roadviz import pipeline
+
+    case = Case(profile="flat", speed_mps=1.0, vehicle=args.vehicle, pavement=args.pavement,
+                damage=args.damage)
+    pipeline.load_vehicle(str(case.vehicle_path))
+    pipeline.load_beam(str(case.pavement))
+    pipeline.load_constants(str(case.damage))
+
+
+def make_cases(args, profiles: list[str], speeds: list[float]) -> list[Case]:
+    check_choices(args)
+    seed = parse_int(args.seed, "--seed")
+    length = None if args.length_m is None else parse_float(args.length_m, "--length-m")
+    for spec in profiles:
+        check_profile_spec(spec)
+    check_files(args)
+    settings = Settings(backend=args.backend)
+    return [
+        Case(profile=p, speed_mps=v, seed=seed, length_m=length, vehicle=args.vehicle,
+             pavement=args.pavement, damage=args.damage, settings=settings)
+        for p in profiles
+        for v in speeds
+    ]
+
+
+def init_backend(backend: str) -> None:
+    if backend == "taichi":
+        from roadviz.runtime import ensure_taichi
+
+        ensure_taichi()

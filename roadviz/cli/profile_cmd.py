@@ -1,0 +1,55 @@
+"""``roadviz profile SPEC``: generate (or read) a road profile and write it as CSV or ERD."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from roadviz.road import SPEC_HELP, from_spec, write_csv, write_erd
+
+DEFAULT_LENGTH_M = 200.0
+DEFAULT_DX_M = 0.05
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "profile",
+        help="write a road profile (random by class, step, flat, or a measured file) as CSV/ERD",
+        description=(
+            "Write a road profile as CSV columns x_m,z_m (or an ERD file when FILE ends in "
+            ".erd). SPEC is one of: " + SPEC_HELP + ". A measured profile keeps its own "
+            "spacing and is cropped to --length-m when that is given."
+        ),
+    )
+    p.add_argument("spec", metavar="SPEC", help="profile spec (see above)")
+    p.add_argument(
+        "--length-m",
+        type=float,
+        default=None,
+        help=f"profile length in m (default {DEFAULT_LENGTH_M:g} for generated profiles)",
+    )
+    p.add_argument(
+        "--dx-m",
+        type=float,
+        default=DEFAULT_DX_M,
+        help=f"sample spacing in m (default {DEFAULT_DX_M:g}; generated profiles only)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of a random profile (default 0)")
+    p.add_argument("--out", required=True, metavar="FILE", help="output file (.csv, or .erd)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    spec_path = Path(args.spec)
+    measured = spec_path.is_file() and spec_path.suffix.lower() != ".toml"
+    length = args.length_m
+    if length is None:
+        length = float("inf") if measured else DEFAULT_LENGTH_M
+    prof = from_spec(args.spec, length_m=length, dx_m=args.dx_m, seed=args.seed)
+    out = Path(args.out)
+    if out.suffix.lower() == ".erd":
+        write_erd(prof, out)
+    else:
+        write_csv(prof, out)
+    print(f"wrote {out}: {prof!r}")
+    return 0

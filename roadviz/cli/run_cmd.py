@@ -1,0 +1,35 @@
+"""``roadviz run``: one case, tables into a directory."""
+
+from __future__ import annotations
+
+from roadviz.cli import options
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run one case (profile × speed) and write its tables",
+                       description="Run one case and write DIR/stations.*, DIR/summary.* and DIR/wheels.*.")
+    p.add_argument("--profile", required=True,
+                   help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file")
+    p.add_argument("--speed-mps", required=True, help="vehicle speed, m/s")
+    p.add_argument("--out", required=True, help="output directory (created if its parent exists)")
+    options.add_case_options(p)
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from roadviz.sweep import run_sweep
+
+    speed = options.parse_float(args.speed_mps, "--speed-mps")
+    cases = options.make_cases(args, [args.profile], [speed])
+    options.init_backend(args.backend)
+    report = run_sweep(cases, args.out, fmt=args.fmt, progress=False, combine_on_failure=False)
+    if report.failed:
+        case, err = report.failed[0]
+        from roadviz.errors import InputError
+
+        if isinstance(err, InputError):
+            raise err
+        raise RuntimeError(f"case {case.label()} failed: {err}") from err
+    for name, path in report.outputs.items():
+        print(f"wrote {path}")
+    return 0

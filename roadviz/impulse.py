@@ -1,0 +1,188 @@
+"""Impulse responses of the road model by the windowed inverse DFT of eq. 13 (§3.1.2).
+
+``h(x, rΔt) = (1/NΔt) Σ_k H(x, ω_k) W(ω_k) e^{i2πkr/N}``, ``ω_k = 2πk/NΔt``, with the
+Gaussian window ``W(ω) = exp(−ln(1/w_N) (ωΔt/π)²)``: 1 at ``ω = 0`` and ``w_N`` (1e-3 by
+default) at the Nyquist frequency ``π/Δt``. ``H(x, −ω) = conj H(x, ω)`` so the sum is a
+real inverse FFT. The result is the true impulse response smoothed by a Gaussian of
+width ``~Δt`` in time, so it converges as ``Δt → 0``.
+
+:func:`impulse_table` evaluates ``h`` on a grid of offsets ``x_g = g Δx`` (``h`` is even
+in ``x``) and delays ``θ_j = jΔt``; it is computed once per (beam, quantity, Δt, grid,
+contact length) and cached, then reused for any speed and load (§3.1.3).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from roadviz.errors import InputError
+from roadviz.params import require_positive
+from roadviz.pavement import WinklerBeam, check_quantity
+
+DEFAULT_TOL = 1e-6
+DEFAULT_WINDOW_AT_NYQUIST = 1e-3
+
+
+@dataclass(frozen=True)
+class ImpulseGrid:
+    """Where the impulse response is tabulated.
+
+    Parameters
+    ----------
+    dx_m : float
+        Offset spacing, m; offsets are ``g dx_m`` for ``g = 0 .. n_offsets − 1``.
+    n_offsets : int
+    n_taps : int
+        ``N0`` of eq. 17: delays ``θ_j = jΔt``, ``j = 0 .. n_taps − 1``.
+    n_fft : int
+        ``N`` of eq. 13 (its period ``NΔt`` must exceed the decay time).
+    window_at_nyquist : float
+        ``W(π/Δt)`` of the Gaussian window, in (0, 1).
+    """
+
+    dx_m: float
+    n_offsets: int
+    n_taps: int
+    n_fft: int
+    window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return np.arange(self.n_offsets) * self.dx_m
+
+    @property
+    def extent_m(self) -> float:
+        return (self.n_offsets - 1) * self.dx_m
+
+
+def gaussian_window(omega, dt: float, window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST):
+    """``W(ω) = exp(−ln(1/w_N)(ωΔt/π)²)``: 1 at 0, ``w_N`` at ``π/Δt`` (§3.1.2)."""
+    if not 0.0 < window_at_nyquist < 1.0:
+        raise InputError(f"window_at_nyquist = {window_at_nyquist!r}; allowed: 0 < value < 1")
+    return np.exp(-math.log(1.0 / window_at_nyquist) * (np.asarray(omega) * dt / math.pi) ** 2)
+
+
+def impulse_response(
+    beam: WinklerBeam,
+    quantity: str,
+    x,
+    *,
+    dt: float,
+    n_fft: int,
+    contact_length_m: float | None = None,
+    window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST,
+) -> np.ndarray:
+    """All ``N`` samples of eq. 13 at offsets ``x``.
+
+    Parameters
+    ----------
+    x : array_like, `[n_x]`
+        Offsets from the load, m.
+    dt : float
+        ``Δt``, s.
+    n_fft : int
+        ``N``; sample ``r`` is at ``t = rΔt``, and, the IDFT being periodic, samples
+        ``r > N/2`` stand for negative times ``(r − N)Δt`` (zero for a causal system).
+
+    Returns
+    -------
+    ndarray `[n_x, n_fft]`, response per unit impulse (per N s).
+    """
+    check_quantity(quantity)
+    dt = require_positive("dt", dt)
+    if int(n_fft) < 4:
+        raise InputError(f"n_fft = {n_fft!r}; allowed: an integer >= 4")
+    n = int(n_fft)
+    omega = 2.0 * np.pi * np.arange(n // 2 + 1) / (n * dt)
+    x = np.atleast_1d(np.asarray(x, float))
+    hw = beam.receptance(quantity, x[:, None], omega[None, :], contact_length_m=contact_length_m)
+    hw = hw * gaussian_window(omega, dt, window_at_nyquist)
+    if n % 2 == 0:
+        hw[:, -1] = hw[:, -1].real  # the Nyquist term of a real sequence
+    return np.fft.irfft(hw, n=n, axis=1) / dt
+
+
+def default_grid(
+    beam: WinklerBeam,
+    quantity: str,
+    dt: float,
+    *,
+    contact_length_m: float | None = None,
+    tol: float = DEFAULT_TOL,
+    window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST,
+) -> ImpulseGrid:
+    """A grid on which ``|h|`` beyond it is below ``tol`` of its peak (roughly).
+
+    ``n_taps`` from the slowest free decay rate ``σ`` (``e^{−σθ_0} = tol``); the offset
+    extent from the slowest spatial decay ``min(−Re r)`` over the frequencies the window
+    passes; ``Δx`` resolves ``1/λ``, the fastest passed wavenumber and the contact length.
+    """
+    check_quantity(quantity)
+    dt = require_positive("dt", dt)
+    sigma = beam.slowest_decay_rate()
+    if sigma <= 0:
+        raise InputError(
+            "foundation_damping = 0: impulse responses do not decay; allowed: damping > 0"
+        )
+    span = math.log(1.0 / tol)
+    n_taps = max(8, int(math.ceil(span / (sigma * dt))) + 1)
+    n_fft = 1 << int(math.ceil(math.log2(4 * n_taps)))
+    omega = np.linspace(0.0, math.pi / dt, 512)
+    keep = gaussian_window(omega, dt, window_at_nyquist) > tol
+    r = beam.roots(omega[keep])
+    decay = float(np.min(-r.real))
+    rmax = float(np.max(np.abs(r)))
+    extent = min(span / decay, 60.0 / beam.lam)
+    dx = min(0.025 / beam.lam, 0.1 / rmax)
+    if contact_length_m is not None:
+        extent += 0.5 * contact_length_m
+        dx = min(dx, contact_length_m / 8.0)
+    n_off = int(math.ceil(extent / dx)) + 1
+    return ImpulseGrid(dx, n_off, n_taps, n_fft, window_at_nyquist)
+
+
+@functools.lru_cache(maxsize=32)
+def _table(beam, quantity, dt, grid, contact_length_m):
+    full = impulse_response(
+        beam,
+        quantity,
+        grid.offsets,
+        dt=dt,
+        n_fft=grid.n_fft,
+        contact_length_m=contact_length_m,
+        window_at_nyquist=grid.window_at_nyquist,
+    )
+    table = np.array(full[:, : grid.n_taps])
+    # the window's smoothing leaks a little of h to t < 0 (the periodic tail); fold it
+    # into θ = 0 so that Δθ Σ_j h_j keeps H(x, 0), the static response
+    table[:, 0] += full[:, grid.n_fft // 2 + 1 :].sum(axis=1)
+    table.setflags(write=False)
+    return table
+
+
+def impulse_table(
+    beam: WinklerBeam,
+    quantity: str,
+    *,
+    dt: float,
+    grid: ImpulseGrid | None = None,
+    contact_length_m: float | None = None,
+) -> tuple[np.ndarray, ImpulseGrid]:
+    """Cached ``h(x_g, θ_j)`` on ``grid`` (default: :func:`default_grid`).
+
+    Returns
+    -------
+    table : ndarray `[n_offsets, n_taps]`, read-only
+    grid : ImpulseGrid
+    """
+    check_quantity(quantity)
+    dt = require_positive("dt", dt)
+    if contact_length_m is not None:
+        contact_length_m = require_positive("contact_length_m", contact_length_m)
+    if grid is None:
+        grid = default_grid(beam, quantity, dt, contact_length_m=contact_length_m)
+    return _table(beam, quantity, float(dt), grid, contact_length_m), grid

@@ -1,0 +1,344 @@
+"""One case end to end (DESIGN §1): envelopment → vehicle → response → criteria → tables.
+
+:func:`run_case` runs a single :class:`~roadviz.case.Case`; :func:`run_cases` runs many,
+simulating every speed of the same vehicle on the same road in one batched vehicle
+simulation. The result is three polars tables (schemas in :mod:`roadviz.tables`):
+``stations`` (per station), ``summary`` (statistics per criterion) and ``wheels`` (the
+earlier wheel-force criteria of §2.1, per wheel).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import polars as pl
+
+from roadviz import damage, stats, tables
+from roadviz.case import Case
+from roadviz.errors import InputError
+
+#: Profile kinds on which the vehicle starts in true equilibrium (no start-up transient),
+#: and whose stations are spaced at ``V/300`` (§5).
+DETERMINISTIC_KINDS = frozenset({"flat", "step", "bump", "sine", "sinusoid"})
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """The tables of one case, and the time each stage took (s)."""
+
+    case: Case
+    stations: pl.DataFrame
+    summary: pl.DataFrame
+    wheels: pl.DataFrame
+    timings_s: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------
+# Loading, cached per process: a sweep reads each file once.
+
+
+@lru_cache(maxsize=32)
+def load_beam(path: str):
+    from roadviz.pavement import WinklerBeam
+
+    return WinklerBeam.from_toml(path)
+
+
+@lru_cache(maxsize=32)
+def load_vehicle(path: str):
+    from roadviz.vehicle import load_vehicle as _load
+
+    return _load(path)
+
+
+@lru_cache(maxsize=8)
+def load_constants(path: str) -> damage.DamageConstants:
+    return damage.load_damage_constants(path)
+
+
+@lru_cache(maxsize=16)
+def load_profile(spec: str, length_m: float | None, dx_m: float, seed: int):
+    from roadviz.road import from_spec, spec_kind
+
+    kind = spec_kind(spec)
+    if length_m is None and kind != "measured":
+        length_m = 250.0 if kind == "random" else 60.0
+    return from_spec(spec, length_m=length_m, dx_m=dx_m, seed=seed)
+
+
+def profile_kind(profile) -> str:
+    prov = getattr(profile, "provenance", {}) or {}
+    kind = prov.get("kind") if hasattr(prov, "get") else getattr(prov, "kind", None)
+    return str(kind or "random")
+
+
+# ---------------------------------------------------------------------------------------
+# Influence lines of the pavement (quasi-static response per newton).
+
+
+@dataclass(frozen=True)
+class Influence:
+    """Quasi-static (ω = 0) response lengths of a pavement, used to place windows.
+
+    Attributes
+    ----------
+    zero_m : float
+        First zero of the strain influence line: the tensile peak under a wheel lies
+        within ``±zero_m`` of it; bow wave and wake lie beyond.
+    reach_m : float
+        Distance beyond which both influence lines are below 1e-3 of their peaks.
+    """
+
+    zero_m: float
+    reach_m: float
+
+
+@lru_cache(maxsize=32)
+def influence(beam, contact_length_m: float) -> Influence:
+    lam = (beam.foundation_stiffness / (4.0 * beam.flexural_rigidity)) ** 0.25
+    xi = np.linspace(0.0, 4.0 * math.pi / lam, 4001)
+    strain = np.real(beam.receptance("strain", xi, 0.0, contact_length_m=contact_length_m))
+    stress = np.real(beam.receptance("subgrade_stress", xi, 0.0, contact_length_m=contact_length_m))
+    neg = np.nonzero(strain < 0)[0]
+    zero = float(xi[neg[0]]) if neg.size else float(xi[-1])
+    big = (np.abs(strain) > 1e-3 * np.abs(strain).max()) | (np.abs(stress) > 1e-3 * np.abs(stress).max())
+    reach = float(xi[np.nonzero(big)[0][-1]])
+    return Influence(zero_m=zero, reach_m=max(reach, 1.5 * zero))
+
+
+def _static_line(beam, quantity, xi, contact_length_m):
+    return np.real(beam.receptance(quantity, xi, 0.0, contact_length_m=contact_length_m))
+
+
+# ---------------------------------------------------------------------------------------
+# Windows: which time steps of a station's history belong to which wheel and peak.
+
+
+def wheel_reaches(offsets_m: np.ndarray, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each wheel, how far ahead and behind its windows extend (m).
+
+    Half the gap to the neighbouring wheel, at most ``reach_m``, so that the windows of
+    consecutive wheels never overlap.
+    """
+    order = np.argsort(-offsets_m)
+    ahead = np.full(offsets_m.size, reach_m)
+    behind = np.full(offsets_m.size, reach_m)
+    for a, b in zip(order[:-1], order[1:], strict=True):
+        half = 0.5 * (offsets_m[a] - offsets_m[b])
+        behind[a] = min(behind[a], half)
+        ahead[b] = min(ahead[b], half)
+    return ahead, behind
+
+
+def strain_windows_m(offsets_m, infl: Influence) -> np.ndarray:
+    """Windows of the three tensile peaks per wheel, in metres travelled since passage.
+
+    Returns ndarray `[n_axles * 3, 2]`: for wheel ``i``, rows ``3i`` (bow wave: the wheel
+    approaching), ``3i+1`` (under the wheel), ``3i+2`` (wake); each ``[from, to)`` in
+    ``V·(t − t_i)``.
+    """
+    ahead, behind = wheel_reaches(np.asarray(offsets_m, float), infl.reach_m)
+    rows = []
+    for i in range(len(offsets_m)):
+        z = min(infl.zero_m, ahead[i], behind[i])
+        rows += [(-ahead[i], -z), (-z, z), (z, behind[i])]
+    return np.array(rows, dtype=float)
+
+
+def stress_windows_m(offsets_m, infl: Influence) -> np.ndarray:
+    """One window per wheel around its passage, ``[n_axles, 2]`` in metres travelled."""
+    ahead, behind = wheel_reaches(np.asarray(offsets_m, float), infl.reach_m)
+    return np.stack([-ahead, behind], axis=1)
+
+
+def _windows_steps(stations, axle_pos0, wheel_of_window, windows_m, speed, dt):
+    """Window ranges ``[start, stop)`` in time steps, `[n_stations, n_windows]` each."""
+    t_pass = (stations[:, None] - axle_pos0[wheel_of_window][None, :]) / speed
+    start = np.ceil((t_pass + windows_m[None, :, 0] / speed) / dt - 1e-9).astype(np.int64)
+    stop = np.floor((t_pass + windows_m[None, :, 1] / speed) / dt + 1e-9).astype(np.int64) + 1
+    return start, np.maximum(stop, start)
+
+
+def _nondynamic_peaks(beam, quantity, static_n, offsets_m, windows_m, wheel_of_window, contact):
+    """Peaks of the quasi-static history of one station under the static wheel loads."""
+    peaks = np.empty(len(windows_m))
+    for w, ((lo, hi), i) in enumerate(zip(windows_m, wheel_of_window, strict=True)):
+        if hi <= lo:
+            peaks[w] = 0.0
+            continue
+        u = np.linspace(lo, hi, max(int((hi - lo) / 0.002) + 2, 3))
+        resp = sum(
+            static_n[j] * _static_line(beam, quantity, u + offsets_m[j] - offsets_m[i], contact)
+            for j in range(len(static_n))
+        )
+        peaks[w] = resp.max()
+    return peaks
+
+
+# ---------------------------------------------------------------------------------------
+# The case.
+
+
+def station_grid(case: Case, sim, offsets_m, infl: Influence, kind: str) -> tuple[np.ndarray, float]:
+    """Stations of the steady region and their spacing (§2.5, §5)."""
+    s = case.settings
+    v = case.speed_mps
+    force_dx = v * (s.step_spacing_s if kind in DETERMINISTIC_KINDS else s.random_spacing_s)
+    dx = min(force_dx, s.strain_spacing_m)
+    settle = 0.0 if kind in ("flat", "step") else s.settle_s
+    pos0 = sim.x_ref0_m + offsets_m
+    margin = infl.reach_m + 2 * dx
+    x_lo = pos0.max() + v * settle + margin
+    x_hi = pos0.min() + v * float(sim.t_s[-1]) - margin
+    n = int(math.floor((x_hi - x_lo) / dx)) + 1
+    if n < 10:
+        raise InputError(
+            f"profile '{case.profile}' is too short for this vehicle at {v:g} m/s: its steady "
+            f"region ({max(x_hi - x_lo, 0):.1f} m) holds fewer than 10 stations; allowed: a "
+            f"longer profile (--length-m)"
+        )
+    return x_lo + dx * np.arange(n), dx
+
+
+def simulate_cases(cases: list[Case]) -> dict[Case, object]:
+    """Vehicle simulations of ``cases``, batched over speeds on the same vehicle and road."""
+    from roadviz.vehicle import simulate_many
+
+    groups: dict[tuple, list[Case]] = defaultdict(list)
+    for c in cases:
+        groups[(c.profile, c.length_m, c.dx_m, c.seed, c.vehicle, c.settings.vehicle_dt_s)].append(c)
+    out = {}
+    for (spec, length, dx, seed, _veh, dt), group in groups.items():
+        profile = load_profile(spec, length, dx, seed)
+        vehicle = load_vehicle(str(group[0].vehicle_path))
+        sims = simulate_many(vehicle, profile, [c.speed_mps for c in group], dt_s=dt)
+        out.update(zip(group, sims, strict=True))
+    return out
+
+
+def run_case(case: Case, *, simulation=None) -> CaseResult:
+    """Run one case through the whole pipeline.
+
+    Parameters
+    ----------
+    case : Case
+    simulation : Simulation, optional
+        The vehicle simulation, if already computed (see :func:`run_cases`).
+    """
+    from roadviz.response import window_peaks
+
+    timings = {}
+    t0 = time.perf_counter()
+    profile = load_profile(case.profile, case.length_m, case.dx_m, case.seed)
+    vehicle = load_vehicle(str(case.vehicle_path))
+    beam = load_beam(str(case.pavement))
+    const = load_constants(str(case.damage))
+    kind = profile_kind(profile)
+    timings["load"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if simulation is None:
+        from roadviz.vehicle import simulate
+
+        simulation = simulate(vehicle, profile, case.speed_mps, dt_s=case.settings.vehicle_dt_s)
+    sim = simulation
+    timings["vehicle"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    v = case.speed_mps
+    offsets = np.asarray(vehicle.axle_offsets_m, float)
+    n_axles = offsets.size
+    static_n = np.asarray(sim.static_n, float)
+    areas = np.asarray(vehicle.tyre_contact_area_m2, float)
+    contact = float(np.mean(vehicle.tyre_contact_length_m))
+    infl = influence(beam, contact)
+    stations, dx = station_grid(case, sim, offsets, infl, kind)
+    pos0 = sim.x_ref0_m + offsets
+
+    # Forces as each wheel passes each station (eq. 1).
+    t_pass = (stations[:, None] - pos0[None, :]) / v
+    wheel_forces = np.stack(
+        [np.interp(t_pass[:, i], sim.t_s, sim.forces_n[i]) for i in range(n_axles)], axis=1
+    )
+
+    # Response histories on a time grid aligned with the stations.
+    m = max(1, math.ceil(dx / case.settings.response_dx_m - 1e-9))
+    dt_r = dx / (v * m)
+    t_r = np.arange(int(math.floor(sim.t_s[-1] / dt_r)) + 1) * dt_r
+    forces_r = np.stack([np.interp(t_r, sim.t_s, sim.forces_n[i]) for i in range(n_axles)])
+
+    sw_m = strain_windows_m(offsets, infl)
+    sw_wheel = np.repeat(np.arange(n_axles), 3)
+    pw_m = stress_windows_m(offsets, infl)
+    pw_wheel = np.arange(n_axles)
+    peaks = {}
+    for quantity, win_m, wheel in (("strain", sw_m, sw_wheel), ("subgrade_stress", pw_m, pw_wheel)):
+        start, stop = _windows_steps(stations, pos0, wheel, win_m, v, dt_r)
+        empty = (win_m[:, 1] <= win_m[:, 0])[None, :] | (stop <= start)
+        stop = np.where(empty, start + 1, stop)
+        p = window_peaks(
+            beam, quantity=quantity, speed=v, forces=forces_r, axle_offsets=pos0, dt=dt_r,
+            stations=stations, window_start=start, window_stop=stop,
+            backend=case.settings.backend, contact_length_m=contact,
+        )
+        peaks[quantity] = np.where(empty, 0.0, p)
+    timings["response"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    nd_strain = _nondynamic_peaks(beam, "strain", static_n, offsets, sw_m, sw_wheel, contact)
+    nd_stress = _nondynamic_peaks(beam, "subgrade_stress", static_n, offsets, pw_m, pw_wheel, contact)
+    n = stations.size
+    ones = np.ones(n)
+    crit = {
+        "aggregate_force_n": damage.aggregate_force_n(wheel_forces),
+        "fatigue_stress_pct": damage.fatigue_stress_pct(wheel_forces, areas, const),
+        "strain_fatigue_pct": damage.strain_fatigue_pct(peaks["strain"], const),
+        "permanent_deformation_m": damage.permanent_deformation_m(
+            peaks["subgrade_stress"], beam.thickness, const
+        ),
+    }
+    nd = {
+        "aggregate_force_n": ones * damage.aggregate_force_n(static_n[None, :])[0],
+        "fatigue_stress_pct": ones * damage.fatigue_stress_pct(static_n[None, :], areas, const)[0],
+        "strain_fatigue_pct": ones * damage.strain_fatigue_pct(nd_strain[None, :], const)[0],
+        "permanent_deformation_m": ones
+        * damage.permanent_deformation_m(nd_stress[None, :], beam.thickness, const)[0],
+    }
+    ident = tables.case_identity(case, kind=kind, profile=profile)
+    station_frame = tables.stations_frame(
+        ident, stations=stations, dynamic=crit, nondynamic=nd,
+        peak_strain=peaks["strain"].max(axis=1), peak_stress_pa=peaks["subgrade_stress"].max(axis=1),
+    )
+    summary = tables.summary_frame(ident, station_frame)
+    steady_t = sim.t_s >= (0.0 if kind in ("flat", "step") else case.settings.settle_s)
+    if steady_t.sum() < 2:
+        steady_t[:] = True
+    wheel_frame = tables.wheels_frame(ident, sim, static_n, steady_t)
+    timings["criteria"] = time.perf_counter() - t0
+    return CaseResult(case, station_frame, summary, wheel_frame, timings)
+
+
+def run_cases(cases: Iterable[Case]) -> Iterator[tuple[Case, CaseResult | Exception]]:
+    """Run many cases, batching vehicle simulations; a failing case yields its exception."""
+    cases = list(cases)
+    t0 = time.perf_counter()
+    try:
+        sims = simulate_cases(cases)
+    except InputError:
+        sims = {}  # each case then simulates alone and reports its own error
+    share = (time.perf_counter() - t0) / max(len(sims), 1)
+    for c in cases:
+        try:
+            result = run_case(c, simulation=sims.get(c))
+        except Exception as exc:  # one failing case must not stop the others
+            yield c, exc
+            continue
+        if c in sims:
+            result.timings_s["vehicle"] = share
+        yield c, result

@@ -1,0 +1,116 @@
+"""One string names a profile: ``paper-1``, ``iso:C``, ``step-12mm``, ``flat``, a file."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from roadviz.errors import InputError
+from roadviz.paths import dataset
+from roadviz.road.generate import flat, random_profile, step
+from roadviz.road.measured import read_profile
+from roadviz.road.profile import Profile
+from roadviz.road.psd import ISO_CLASSES, iso8608, load_psd
+
+#: Default position of a step (m), far enough in for a vehicle to settle first.
+DEFAULT_STEP_X_M = 25.0
+
+SPEC_HELP = (
+    "paper-1, paper-2 (the paper's random profiles 1 'good' and 2 'very good'), "
+    "iso:A ... iso:H (ISO 8608 class means), step-12mm (or step-<h>mm, at x = 25 m), flat, "
+    "a road-spec .toml file, or the path of a measured profile (.csv/.txt/.erd)"
+)
+
+_PAPER = {"paper-1": "paper-1.toml", "paper-2": "paper-2.toml"}
+
+
+def spec_kind(spec: str) -> str:
+    """Check a spec string without generating anything; return what it names.
+
+    Returns
+    -------
+    str
+        ``"random"`` (paper-1/2, iso:X, a road-spec .toml, whose parameters are read and
+        checked), ``"deterministic"`` (flat, step-<h>mm) or ``"measured"`` (an existing file,
+        not yet parsed).
+    """
+    s = str(spec).strip()
+    key = s.lower()
+    if key in _PAPER:
+        return "random"
+    if key.startswith("iso:"):
+        iso8608(s[4:])
+        return "random"
+    if key == "flat" or re.fullmatch(r"step-(\d+(?:\.\d+)?)mm", key):
+        return "deterministic"
+    p = Path(s)
+    if p.suffix.lower() == ".toml":
+        if not p.is_file():
+            raise InputError(f"profile spec '{s}': no such road-spec file")
+        load_psd(p)
+        return "random"
+    if p.is_file():
+        return "measured"
+    raise InputError(f"profile spec '{s}' is unknown and is not a file; allowed: {SPEC_HELP}")
+
+
+def from_spec(spec: str, *, length_m: float, dx_m: float, seed: int = 0) -> Profile:
+    """The profile a spec string names.
+
+    Parameters
+    ----------
+    spec : str
+        ``paper-1`` / ``paper-2`` (two-index random roads of §4.2, parameters in
+        ``datasets/roads/``), ``iso:A`` … ``iso:H`` (ISO 8608 class geometric means),
+        ``step-12mm`` / ``step-<h>mm`` (a step up of h mm at x = 25 m, §4.2), ``flat``, a
+        ``.toml`` two-index road specification, or the path of a measured profile.
+    length_m, dx_m : float
+        Length and spacing (m) of a generated profile. A measured profile keeps its own
+        spacing and is cropped to ``length_m`` from its start when it is longer.
+    seed : int
+        Seed of a random profile.
+
+    Returns
+    -------
+    Profile
+    """
+    s = str(spec).strip()
+    key = s.lower()
+    if key in _PAPER:
+        path = dataset("roads", _PAPER[key])
+        return random_profile(
+            load_psd(path), length_m=length_m, dx_m=dx_m, seed=seed, spec=key, source=str(path)
+        )
+    if key.startswith("iso:"):
+        cls = s[4:].strip().upper()
+        if cls not in ISO_CLASSES:
+            raise InputError(
+                f"profile spec '{s}': ISO 8608 class '{cls}' is unknown; allowed: "
+                + ", ".join(f"iso:{c}" for c in ISO_CLASSES)
+            )
+        return random_profile(
+            iso8608(cls), length_m=length_m, dx_m=dx_m, seed=seed, spec=f"iso:{cls}"
+        )
+    if key == "flat":
+        return flat(length_m=length_m, dx_m=dx_m)
+    m = re.fullmatch(r"step-(\d+(?:\.\d+)?)mm", key)
+    if m:
+        return step(
+            length_m=length_m,
+            dx_m=dx_m,
+            height_m=float(m.group(1)) * 1e-3,
+            step_x_m=DEFAULT_STEP_X_M,
+        )
+    p = Path(s)
+    if p.suffix.lower() == ".toml":
+        if not p.is_file():
+            raise InputError(f"profile spec '{s}': no such road-spec file")
+        return random_profile(
+            load_psd(p), length_m=length_m, dx_m=dx_m, seed=seed, spec=p.stem, source=str(p)
+        )
+    if p.is_file():
+        prof = read_profile(p)
+        if length_m is not None and length_m < prof.length_m:
+            prof = prof.segment(prof.x0_m, prof.x0_m + float(length_m))
+        return prof
+    raise InputError(f"profile spec '{s}' is unknown and is not a file; allowed: {SPEC_HELP}")

@@ -1,0 +1,347 @@
+"""Time simulation of the wheel forces (§4.1, §5): a vehicle at constant speed on a road.
+
+Each tyre meets the road profile averaged over its contact length (§4.1, "simple contact
+patch averaging"), at its own delay: axle ``i`` is at ``x_ref0_m + axle_offsets_m[i] + v t``.
+The run starts in static equilibrium with the rearmost contact patch wholly on the
+profile's start and ends when the leading patch reaches the profile's end.
+
+Integration: the classical fourth-order Runge–Kutta method at a fixed step
+``h = dt_s / m <= max_step_s``, applied to all cases of :func:`simulate_many` at once as
+one state array ``[n_state, n_cases]`` so that numpy works on every speed in each
+operation. The right-hand side is the nonlinear model itself: tyres that never pull (the
+force is ``max(0, P_static + k (r - z) + c (r' - z'))``), Fancher leaf springs as a rate
+law (:mod:`roadviz.vehicle.leaf`), polytropic air springs and linear elements. The road
+input is the exact moving average of the piecewise-linear profile (and its exact
+derivative), so the inputs are continuous and can be sampled at the Runge–Kutta stages.
+Its accuracy against :func:`scipy.integrate.solve_ivp` at tight tolerance is checked in
+``tests/test_vehicle_simulate.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from roadviz.errors import InputError
+from roadviz.vehicle.statics import static_stiffness
+from roadviz.vehicle.system import P_ATM_PA
+
+#: Default largest integration step (s): ~1/28 of the shortest period (axle hop with the
+#: leaf springs' tangent stiffness just after a reversal).
+MAX_STEP_S = 2.0e-3
+
+#: Steps per block of precomputed road inputs (bounds memory).
+_BLOCK = 4096
+
+
+@dataclass(frozen=True)
+class Liftoff:
+    """One interval in which a wheel left the road.
+
+    Attributes
+    ----------
+    axle : int
+        Axle index.
+    x_m : float
+        Position of the axle on the road when its force fell to zero (m).
+    duration_s : float
+        How long the force stayed zero (s), to the integration step.
+    """
+
+    axle: int
+    x_m: float
+    duration_s: float
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Wheel forces of one run (§5).
+
+    Attributes
+    ----------
+    t_s : ndarray, `[n_steps]`
+        ``n * dt_s`` from 0.
+    forces_n : ndarray, `[n_axles, n_steps]`
+        Tyre forces ``P_i(t)`` (N), never negative.
+    static_n : ndarray, `[n_axles]`
+        Static wheel loads (N).
+    speed_mps : float
+    x_ref0_m : float
+        Reference point's position at ``t = 0``; axle ``i`` is at
+        ``x_ref0_m + axle_offsets_m[i] + speed_mps * t``.
+    axle_offsets_m : ndarray, `[n_axles]`
+    liftoff : tuple of Liftoff
+    dt_s : float
+    """
+
+    t_s: np.ndarray
+    forces_n: np.ndarray
+    static_n: np.ndarray
+    speed_mps: float
+    x_ref0_m: float
+    axle_offsets_m: np.ndarray
+    liftoff: tuple
+    dt_s: float
+
+    def dlc(self) -> np.ndarray:
+        """Dynamic load coefficient of each axle, std(P_i) / P_static, `[n_axles]` (§2)."""
+        return self.forces_n.std(axis=1) / self.static_n
+
+    def axle_x_m(self) -> np.ndarray:
+        """Position of each axle on the road at each output time, `[n_axles, n_steps]`."""
+        return self.x_ref0_m + self.axle_offsets_m[:, None] + self.speed_mps * self.t_s[None, :]
+
+
+# --- road input ------------------------------------------------------------------------
+class _Road:
+    """A profile's elevation and running integral as continuous functions of ``x``.
+
+    Outside the profile the road continues level at its end values.
+    """
+
+    def __init__(self, profile):
+        z = np.asarray(profile.z_m, dtype=float)
+        self.ref = float(z[0])
+        self.z = z - self.ref
+        self.dx = float(profile.dx_m)
+        self.x0 = float(profile.x0_m)
+        self.n = z.size
+        self.x_end = self.x0 + (self.n - 1) * self.dx
+        seg = 0.5 * (self.z[1:] + self.z[:-1]) * self.dx
+        self.cum = np.concatenate([[0.0], np.cumsum(seg)])
+
+    def elevation(self, x):
+        u = (x - self.x0) / self.dx
+        i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
+        s = np.clip(u - i, 0.0, 1.0)
+        return self.z[i] + (self.z[i + 1] - self.z[i]) * s
+
+    def integral(self, x):
+        u = (x - self.x0) / self.dx
+        i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
+        s = np.clip(u - i, 0.0, 1.0)
+        zi, dz = self.z[i], self.z[i + 1] - self.z[i]
+        inside = self.cum[i] + self.dx * (zi * s + 0.5 * dz * s * s)
+        before = np.minimum(x - self.x0, 0.0) * self.z[0]
+        after = np.maximum(x - self.x_end, 0.0) * self.z[-1]
+        return inside + before + after
+
+    def enveloped(self, x, length_m: float):
+        """Moving average over ``length_m`` centred on ``x`` and its slope (exact for the
+        piecewise-linear profile); plain elevation and slope for a zero length."""
+        if length_m <= 1e-9 * self.dx:
+            u = (x - self.x0) / self.dx
+            i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
+            inside = (u >= 0) & (u <= self.n - 1)
+            slope = np.where(inside, (self.z[i + 1] - self.z[i]) / self.dx, 0.0)
+            return self.elevation(x), slope
+        half = 0.5 * length_m
+        r = (self.integral(x + half) - self.integral(x - half)) / length_m
+        slope = (self.elevation(x + half) - self.elevation(x - half)) / length_m
+        return r, slope
+
+
+def envelope(z_m, dx_m: float, contact_length_m: float) -> np.ndarray:
+    """A sampled profile averaged over a tyre contact length (§4.1), on its own grid.
+
+    The exact mean of the linearly interpolated profile over ``[x - L/2, x + L/2]``; the
+    road is taken level beyond its ends.
+
+    Parameters
+    ----------
+    z_m : array_like, `[n]`
+    dx_m, contact_length_m : float
+
+    Returns
+    -------
+    ndarray, `[n]`
+    """
+
+    class _P:
+        pass
+
+    p = _P()
+    p.z_m, p.dx_m, p.x0_m = np.asarray(z_m, dtype=float), float(dx_m), 0.0
+    road = _Road(p)
+    x = dx_m * np.arange(road.n)
+    return road.enveloped(x, float(contact_length_m))[0] + road.ref
+
+
+# --- equations of motion ---------------------------------------------------------------
+def make_rhs(vehicle):
+    """The right-hand side ``f(Y, u) -> (dY/dt, dP)`` for states ``Y`` `[n_y, n_cases]`.
+
+    ``Y`` stacks the coordinates from the static state ``[n_q]``, their rates ``[n_q]`` and
+    the leaf-channel forces ``[n_ch]``; ``u`` `[n_axles, n_cases]` is ``k r + c r'`` of each
+    tyre's road input. ``dP`` is the tyre forces less their static values.
+    """
+    sys, st = vehicle.system, vehicle.statics
+    nq, nax, nch, nair = sys.n_q, sys.tyre_q.size, sys.n_ch, sys.n_air
+    minv = 1.0 / sys.mass
+    e = np.zeros((nq, nax))
+    e[sys.tyre_q, np.arange(nax)] = 1.0
+    zero = np.zeros((nch, nq))
+    big = np.vstack(
+        [
+            np.hstack([-minv[:, None] * sys.k_lin, -minv[:, None] * sys.c_lin]),
+            np.hstack([-(e * sys.tyre_k).T, -(e * sys.tyre_c).T]),
+            np.hstack([sys.ch_d, zero]),
+            np.hstack([zero, sys.ch_d]),
+            np.hstack([sys.air_d, np.zeros((nair, nq))]),
+        ]
+    )
+    bt = minv[:, None] * e
+    bg = -minv[:, None] * sys.ch_g.T
+    ba = -minv[:, None] * sys.air_d.T
+    neg_ps = -st.wheel_n[:, None]
+    i_t, i_d, i_dd, i_a = nq, nq + nax, nq + nax + nch, nq + nax + 2 * nch
+    inv_b = (1.0 / sys.ch_beta)[:, None]
+    d_s = st.ch_deflection_m[:, None]
+    k_up, k_lo = sys.ch_k_up[:, None], sys.ch_k_lo[:, None]
+    a1, g1 = k_up * (1.0 + d_s * inv_b), k_up * inv_b
+    a2, g2 = k_lo * (1.0 - d_s * inv_b), k_lo * inv_b
+    f_s = st.ch_force_n[:, None]
+    air_p = (st.air_force_n + P_ATM_PA * sys.air_area)[:, None]
+    air_av = (sys.air_area / sys.air_volume)[:, None]
+    air_n = sys.air_index[:, None]
+
+    def rhs(y, u):
+        z = big @ y[: 2 * nq]
+        dp = np.maximum(z[i_t:i_d] + u, neg_ps)
+        acc = z[:nq] + bt @ dp
+        parts = [y[nq : 2 * nq], acc]
+        if nch:
+            f = y[2 * nq :]
+            d, dd = z[i_d:i_dd], z[i_dd:i_a]
+            fb = f * inv_b
+            kt = np.where(dd >= 0.0, a1 + g1 * d - fb, a2 - g2 * d + fb)
+            acc += bg @ (f - f_s)
+            parts.append(kt * dd)
+        if nair:
+            da = z[i_a:]
+            acc += ba @ (air_p * ((1.0 - air_av * da) ** -air_n - 1.0))
+        return np.concatenate(parts), dp
+
+    return rhs
+
+
+def initial_state(vehicle, road_heights_m: np.ndarray) -> np.ndarray:
+    """Static equilibrium on road heights `[n_axles, n_cases]` under the tyres, `[n_y, n_cases]`."""
+    sys, st = vehicle.system, vehicle.statics
+    k = static_stiffness(sys, st.air_stiffness_n_per_m)
+    f = np.zeros((sys.n_q, road_heights_m.shape[1]))
+    np.add.at(f, sys.tyre_q, sys.tyre_k[:, None] * road_heights_m)
+    q = np.linalg.solve(k, f)
+    forces = st.ch_force_n[:, None] + 0.5 * (sys.ch_k_up + sys.ch_k_lo)[:, None] * (sys.ch_d @ q)
+    return np.vstack([q, np.zeros_like(q), forces])
+
+
+# --- runs --------------------------------------------------------------------------------
+def simulate(vehicle, profile, speed_mps: float, *, dt_s: float, max_step_s: float = MAX_STEP_S):
+    """Wheel forces of ``vehicle`` at constant ``speed_mps`` over ``profile`` (§4.1, §5).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    profile : roadviz.road.Profile
+        Or anything with ``x0_m``, ``dx_m`` and ``z_m``.
+    speed_mps : float
+        > 0.
+    dt_s : float
+        Output time step (s), > 0; the integration step is ``dt_s / m <= max_step_s``.
+
+    Returns
+    -------
+    Simulation
+    """
+    return simulate_many(vehicle, profile, [speed_mps], dt_s=dt_s, max_step_s=max_step_s)[0]
+
+
+def simulate_many(
+    vehicle, profile, speeds_mps, *, dt_s: float, max_step_s: float = MAX_STEP_S
+) -> list[Simulation]:
+    """:func:`simulate` for several speeds at once, batched into one state array."""
+    speeds = np.atleast_1d(np.asarray(speeds_mps, dtype=float))
+    if speeds.ndim != 1 or speeds.size == 0:
+        raise InputError(f"speeds_mps = {speeds_mps!r}; allowed: one or more speeds (m/s)")
+    for v in speeds:
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"speed_mps = {v!r}; allowed: a finite speed > 0 (m/s)")
+    for name, val in (("dt_s", dt_s), ("max_step_s", max_step_s)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise InputError(f"{name} = {val!r}; allowed: a finite time step > 0 (s)")
+    road = _Road(profile)
+    off = np.asarray(vehicle.axle_offsets_m, dtype=float)
+    lc = np.asarray(vehicle.tyre_contact_length_m, dtype=float)
+    rear, lead = int(np.argmin(off)), int(np.argmax(off))
+    x_ref0 = road.x0 + 0.5 * lc[rear] - off[rear]
+    travel = road.x_end - 0.5 * lc[lead] - off[lead] - x_ref0
+    if travel <= 0:
+        raise InputError(
+            f"profile of {road.x_end - road.x0:g} m is shorter than the vehicle's "
+            f"{off[lead] - off[rear] + 0.5 * (lc[lead] + lc[rear]):g} m wheelbase and contact "
+            f"patches; allowed: a longer profile"
+        )
+    m = max(1, math.ceil(dt_s / max_step_s - 1e-9))
+    h = dt_s / m
+    n_out = np.floor(travel / speeds / dt_s + 1e-9).astype(int) + 1
+    n_int = int((n_out.max() - 1) * m)
+    sys = vehicle.system
+    kt, ct = sys.tyre_k[None, :, None], sys.tyre_c[None, :, None]
+
+    def inputs(t):
+        """``k r + c r'`` `[len(t), n_axles, n_cases]` and heights at times ``t``."""
+        x = x_ref0 + off[None, :, None] + speeds[None, None, :] * t[:, None, None]
+        r = np.empty_like(x)
+        rp = np.empty_like(x)
+        for i in range(off.size):
+            r[:, i], rp[:, i] = road.enveloped(x[:, i], lc[i])
+        return kt * r + ct * rp * speeds[None, None, :], r
+
+    rhs = make_rhs(vehicle)
+    u0, r0 = inputs(np.zeros(1))
+    y = initial_state(vehicle, r0[0])
+    rec = np.empty((n_int + 1, off.size, speeds.size))
+    for start in range(0, n_int, _BLOCK):
+        stop = min(n_int, start + _BLOCK)
+        u, _ = inputs(h * np.arange(2 * start, 2 * stop + 1) / 2.0)
+        half = 0.5 * h
+        for j in range(stop - start):
+            k1, rec[start + j] = rhs(y, u[2 * j])
+            k2, _ = rhs(y + half * k1, u[2 * j + 1])
+            k3, _ = rhs(y + half * k2, u[2 * j + 1])
+            k4, _ = rhs(y + h * k3, u[2 * j + 2])
+            y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    u_end, _ = inputs(np.array([n_int * h]))
+    rec[n_int] = rhs(y, u_end[0])[1]
+    static = vehicle.static_wheel_loads_n()
+    out = []
+    for c, v in enumerate(speeds):
+        p = rec[: (n_out[c] - 1) * m + 1, :, c] + static[None, :]
+        out.append(
+            Simulation(
+                t_s=dt_s * np.arange(n_out[c]),
+                forces_n=np.ascontiguousarray(p[::m].T),
+                static_n=static.copy(),
+                speed_mps=float(v),
+                x_ref0_m=float(x_ref0),
+                axle_offsets_m=off.copy(),
+                liftoff=_liftoffs(p, h, x_ref0 + off, float(v)),
+                dt_s=float(dt_s),
+            )
+        )
+    return out
+
+
+def _liftoffs(p: np.ndarray, h: float, x0: np.ndarray, v: float) -> tuple:
+    """Runs of zero force in ``p`` `[n_int, n_axles]` as :class:`Liftoff` records."""
+    recs = []
+    for i in range(p.shape[1]):
+        air = np.concatenate([[False], p[:, i] <= 0.0, [False]])
+        edges = np.flatnonzero(np.diff(air.astype(np.int8)))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            recs.append(Liftoff(axle=i, x_m=float(x0[i] + v * a * h), duration_s=float((b - a) * h)))
+    recs.sort(key=lambda r: (r.x_m, r.axle))
+    return tuple(recs)

@@ -1,0 +1,109 @@
+"""The Taichi kernels of eq. 19 against the plain NumPy reference, and their invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from roadviz.pavement import default_beam
+from roadviz.response import station_response
+
+BEAM = default_beam()
+DT = 2e-3
+SETTINGS = settings(max_examples=15, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def _run(forces, offsets, stations, speed=20.0, backend="taichi", dtype=np.float64,
+         quantity="deflection", contact=None):
+    return station_response(
+        BEAM, quantity=quantity, speed=speed, forces=forces, axle_offsets=offsets, dt=DT,
+        stations=stations, backend=backend, dtype=dtype, contact_length_m=contact,
+    )
+
+
+def _forces(seed, n_axles=2, n_steps=200):
+    rng = np.random.default_rng(seed)
+    return 4e4 * (1 + 0.3 * rng.standard_normal((n_axles, n_steps)))
+
+
+@pytest.mark.parametrize("quantity, contact", [("deflection", None), ("strain", 0.2),
+                                               ("subgrade_stress", 0.2)])
+@pytest.mark.parametrize("aligned", [True, False])
+@pytest.mark.parametrize("speed", [3.0, 20.0, 37.0])
+def test_kernel_matches_numpy_reference_float64(ti, quantity, contact, aligned, speed):
+    rng = np.random.default_rng(1)
+    stations = (np.arange(12) * speed * DT * 7 + 1.0 if aligned
+                else np.sort(rng.uniform(-1.0, 8.0, 12)))
+    forces = _forces(2)
+    ref = _run(forces, [0.3, -1.1], stations, speed, "numpy", quantity=quantity, contact=contact)
+    got = _run(forces, [0.3, -1.1], stations, speed, "taichi", quantity=quantity, contact=contact)
+    assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+
+
+def test_float32_close_to_float64(ti):
+    stations = np.linspace(0.0, 8.0, 9)
+    forces = _forces(3)
+    r64 = _run(forces, [0.0, -1.4], stations)
+    r32 = _run(forces, [0.0, -1.4], stations, dtype=np.float32)
+    assert r32.dtype == np.float32
+    assert np.abs(r32 - r64).max() <= 1e-5 * np.abs(r64).max()
+    r32n = _run(forces, [0.0, -1.4], stations, backend="numpy", dtype=np.float32)
+    assert np.abs(r32 - r32n).max() <= 1e-5 * np.abs(r64).max()
+
+
+def test_deterministic(ti):
+    stations = np.linspace(0.0, 8.0, 50)
+    forces = _forces(4)
+    a = _run(forces, [0.0, -1.4], stations)
+    b = _run(forces, [0.0, -1.4], stations)
+    assert np.array_equal(a, b)
+
+
+@SETTINGS
+@given(a=st.floats(-3, 3), b=st.floats(-3, 3), seed=st.integers(0, 2**16))
+def test_linear_in_the_loads(ti, a, b, seed):
+    stations = np.linspace(-1.0, 7.0, 6)
+    f1, f2 = _forces(seed), _forces(seed + 1)
+    lhs = _run(a * f1 + b * f2, [0.0, -1.4], stations)
+    rhs = a * _run(f1, [0.0, -1.4], stations) + b * _run(f2, [0.0, -1.4], stations)
+    scale = (abs(a) + abs(b) + 1) * np.abs(_run(f1, [0.0, -1.4], stations)).max()
+    assert np.abs(lhs - rhs).max() <= 1e-12 * scale
+
+
+@SETTINGS
+@given(shift=st.floats(-20, 20), seed=st.integers(0, 2**16))
+def test_translation_invariance_in_space(ti, shift, seed):
+    """Moving the stations and the axles by the same distance changes nothing."""
+    rng = np.random.default_rng(seed)
+    stations, offsets = np.sort(rng.uniform(0, 6, 5)), np.array([0.2, -1.2])
+    f = _forces(seed)
+    a = _run(f, offsets, stations)
+    b = _run(f, offsets + shift, stations + shift)
+    assert np.abs(a - b).max() <= 1e-9 * np.abs(a).max()
+
+
+@SETTINGS
+@given(delay=st.integers(1, 60), seed=st.integers(0, 2**16))
+def test_translation_invariance_in_time(ti, delay, seed):
+    """Delaying the loads by d steps and the stations by V d Δt delays the response by d."""
+    speed = 20.0
+    stations = 1.0 + np.arange(6) * 0.37
+    f = _forces(seed, n_steps=200)
+    delayed = np.concatenate([np.repeat(f[:, :1], delay, axis=1), f], axis=1)
+    a = _run(f, [0.0, -1.4], stations, speed)
+    b = _run(delayed, [0.0, -1.4], stations + speed * delay * DT, speed)
+    assert np.abs(a - b[:, delay:]).max() <= 1e-9 * np.abs(a).max()
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**16), n_axles=st.integers(2, 5))
+def test_superposition_of_axles(ti, seed, n_axles):
+    rng = np.random.default_rng(seed)
+    f = _forces(seed, n_axles=n_axles)
+    offsets = -np.sort(rng.uniform(0, 4, n_axles))
+    stations = np.linspace(-2.0, 8.0, 7)
+    total = _run(f, offsets, stations, quantity="strain", contact=0.2)
+    parts = sum(_run(f[i : i + 1], offsets[i : i + 1], stations, quantity="strain", contact=0.2)
+                for i in range(n_axles))
+    assert np.abs(total - parts).max() <= 1e-12 * np.abs(total).max()

@@ -1,0 +1,87 @@
+"""A whole case through the pipeline (DESIGN §1): invariants, backends, determinism."""
+
+import dataclasses
+
+import numpy as np
+import polars as pl
+import pytest
+from polars.testing import assert_frame_equal
+
+from roadviz import pipeline
+from roadviz.case import Case, Settings
+from roadviz.errors import InputError
+
+
+def _norm(result, criterion, statistic="p95"):
+    s = result.summary.filter((pl.col("criterion") == criterion) & (pl.col("statistic") == statistic))
+    return float(s["normalised"][0])
+
+
+def test_flat_road_force_criteria_equal_nondynamic(ti):
+    result = pipeline.run_case(Case(profile="flat", speed_mps=20.0, length_m=60.0))
+    st = result.stations
+    vehicle = pipeline.load_vehicle(str(result.case.vehicle_path))
+    gross = float(np.sum(vehicle.static_wheel_loads_n()))
+    np.testing.assert_allclose(st["aggregate_force_n"].to_numpy(), gross, rtol=1e-9)
+    np.testing.assert_allclose(st["aggregate_force_nondynamic_n"].to_numpy(), gross, rtol=1e-12)
+    for crit in ("aggregate_force", "fatigue_stress"):
+        for stat in ("p95", "p99", "max", "mean"):
+            assert _norm(result, crit, stat) == pytest.approx(1.0, abs=1e-8)
+
+
+def test_flat_road_slow_speed_response_tends_to_quasi_static(ti):
+    # At walking pace the beam's response is quasi-static: strain and subgrade-stress
+    # criteria approach their non-dynamic values (the "speed effect" vanishes, Fig. 16).
+    result = pipeline.run_case(Case(profile="flat", speed_mps=1.0, length_m=30.0))
+    assert _norm(result, "strain_fatigue") == pytest.approx(1.0, rel=0.03)
+    assert _norm(result, "permanent_deformation") == pytest.approx(1.0, rel=0.01)
+
+
+def test_speed_effect_lowers_strain_damage_on_flat_road(ti):
+    slow = pipeline.run_case(Case(profile="flat", speed_mps=2.0, length_m=40.0))
+    fast = pipeline.run_case(Case(profile="flat", speed_mps=30.0, length_m=80.0))
+    assert _norm(fast, "strain_fatigue") < _norm(slow, "strain_fatigue")
+
+
+def test_backends_agree_on_a_whole_case(ti):
+    base = Case(profile="paper-1", speed_mps=25.0, length_m=120.0)
+    a = pipeline.run_case(base)
+    b = pipeline.run_case(dataclasses.replace(base, settings=Settings(backend="numpy")))
+    for col in ("strain_fatigue_pct", "permanent_deformation_m", "peak_strain", "peak_subgrade_stress_pa"):
+        x, y = a.stations[col].to_numpy(), b.stations[col].to_numpy()
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())
+
+
+def test_same_inputs_same_tables(ti):
+    case = Case(profile="paper-2", speed_mps=15.0, length_m=100.0, seed=3)
+    a, b = pipeline.run_case(case), pipeline.run_case(case)
+    for name in ("stations", "summary", "wheels"):
+        assert_frame_equal(getattr(a, name), getattr(b, name))
+    other = pipeline.run_case(dataclasses.replace(case, seed=4))
+    assert not np.array_equal(a.stations["aggregate_force_n"], other.stations["aggregate_force_n"])
+
+
+def test_rough_road_is_more_damaging_than_static(ti):
+    r = pipeline.run_case(Case(profile="paper-1", speed_mps=25.0, length_m=150.0))
+    assert _norm(r, "aggregate_force", "p95") > 1.0
+    assert _norm(r, "fatigue_stress", "p95") > 1.0
+    assert r.summary["n_stations"][0] == r.stations.height
+    w = r.wheels
+    assert w.height == 2 and (w["dlc"] > 0).all()
+
+
+def test_profile_shorter_than_the_vehicle_needs_is_refused(ti):
+    with pytest.raises(InputError, match="too short"):
+        pipeline.run_case(Case(profile="flat", speed_mps=30.0, length_m=8.0))
+
+
+def test_windows_partition_between_wheels():
+    offsets = np.array([0.0, -1.4])
+    infl = pipeline.Influence(zero_m=0.5, reach_m=4.0)
+    w = pipeline.strain_windows_m(offsets, infl)
+    assert w.shape == (6, 2)
+    # leading wheel: bow reaches 4 m ahead, wake stops half-way to the trailing wheel
+    np.testing.assert_allclose(w[:3], [[-4.0, -0.5], [-0.5, 0.5], [0.5, 0.7]])
+    np.testing.assert_allclose(w[3:], [[-0.7, -0.5], [-0.5, 0.5], [0.5, 4.0]])
+    s = pipeline.stress_windows_m(offsets, infl)
+    np.testing.assert_allclose(s, [[-4.0, 0.7], [-0.7, 4.0]])
