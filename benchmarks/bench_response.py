@@ -36,22 +36,6 @@ SPEED, DT = 20.0, 1e-3
 REPEATS = 5
 
 
-def median_time(fn, repeats=REPEATS):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
-def matmul_rate(dtype, n=3000):
-    a = np.random.default_rng(0).standard_normal((n, n)).astype(dtype)
-    b = np.random.default_rng(1).standard_normal((n, n)).astype(dtype)
-    a @ b
-    return 2.0 * n**3 / median_time(lambda: a @ b)
-
-
 def dense_case(dtype):
     from roadviz.impulse import default_grid
     from roadviz.pavement import default_beam
@@ -187,16 +171,34 @@ def main():
     ensure_taichi()
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"numpy {np.__version__}, OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE')!r}")
+    print(f"# load average before: {os.getloadavg()[0]:.2f}")
     print(f"# dense case: Ns={NS} stations, W={W}-step windows, N0={N0} taps, Na={NA} axles")
     flops = 2.0 * NS * W * N0 * NA
     rows = []
     for dtype in (np.float32, np.float64):
-        rate = matmul_rate(dtype)
         case = dense_case(dtype)
-        ref = taichi_peaks(*case)  # compiles
-        t_ti = median_time(lambda case=case: taichi_peaks(*case))
-        t_mm = median_time(lambda case=case: numpy_banded(*case), 3)
-        t_fft = median_time(lambda case=case: numpy_fft(*case), 3)
+        n = 3000
+        a = np.random.default_rng(0).standard_normal((n, n)).astype(dtype)
+        bm = np.random.default_rng(1).standard_normal((n, n)).astype(dtype)
+        fns = {
+            "matmul": lambda a=a, bm=bm: a @ bm,
+            "taichi": lambda case=case: taichi_peaks(*case),
+            "gemm": lambda case=case: numpy_banded(*case),
+            "fft": lambda case=case: numpy_fft(*case),
+        }
+        for fn in fns.values():
+            fn()  # warm up, compile
+        # interleaved repeats, so that a busy machine slows every formulation alike
+        times = {k: [] for k in fns}
+        for _ in range(REPEATS):
+            for k, fn in fns.items():
+                t0 = time.perf_counter()
+                fn()
+                times[k].append(time.perf_counter() - t0)
+        med = {k: statistics.median(v) for k, v in times.items()}
+        rate = 2.0 * n**3 / med["matmul"]
+        t_ti, t_mm, t_fft = med["taichi"], med["gemm"], med["fft"]
+        ref = taichi_peaks(*case)
         scale = np.abs(ref).max()
         err_mm = np.abs(numpy_banded(*case) - ref).max() / scale
         err_fft = np.abs(numpy_fft(*case) - ref).max() / scale
@@ -212,6 +214,7 @@ def main():
               f"{best_name:>12} {t_best / t_ti:9.2f} {floor:8.3f} {t_ti / floor:12.2f} "
               f"{flops / t_ti / 1e9:10.1f} {e_mm:9.1e} {e_fft:9.1e}")
     ns, n_steps, before, peak, inputs, elapsed = mem
+    print(f"# load average after: {os.getloadavg()[0]:.2f}")
     print(f"# fused Miner sum over {ns} stations ({n_steps} steps, 3 windows of 20 steps, "
           f"strain, float64): {elapsed:.2f} s; RSS before the call {before / 2**20:.0f} MiB, "
           f"peak {peak / 2**20:.0f} MiB (growth {(peak - before) / 2**20:.0f} MiB; "

@@ -1,7 +1,9 @@
 """Fused reductions of eq. 19 (§3.1.3, DESIGN §5): criteria without station histories.
 
 * :func:`window_peaks` — ``out[k, w] = max_{n ∈ [start[k,w], stop[k,w])} φ(x_k, t_n)``,
-  parallel over (station, window); each response is computed and dropped.
+  parallel over (station, window); each response is computed and dropped. Stations that
+  share their ``K_V`` rows (on the ``VΔt`` grid, windows moving with the vehicle) go to a
+  register-tiled kernel; the others to the general one.
 * :func:`window_power_sum` — ``out[k] = Σ_w max(peak_kw, 0)^b / a`` (Miner's sum of
   §2.4), parallel over stations, accumulated in float64.
 
@@ -98,7 +100,7 @@ def window_power_sum(
     )
 
 
-TILE = 8
+TILE = {"float32": 8, "float64": 8}  # stations per tile (accumulators in registers)
 
 
 @functools.cache
@@ -108,7 +110,10 @@ def _peaks_tiled_kernel(dtype_name: str, tile: int):
     In a tile, station ``s`` starts its window ``s·delta`` steps after station 0 and sits
     ``s·delta·step`` rows further along, so at window step ``m`` all use row
     ``base_i − step·m`` of ``K_V`` exactly: ``acc[s] += K[g, j] p_i[n_s + m − j]``, one
-    row load for ``tile`` outputs (a station-tile × time-tile product, DESIGN §5).
+    row load for ``tile`` outputs (a station-tile × time-tile product, DESIGN §5). Two
+    window steps are done together (rows ``g`` and ``g − step``, forces shifted by one),
+    so each force load serves two rows; the station stride ``d`` is a compile-time
+    constant so that, for ``d = 1``, the loads over a tile are contiguous.
     """
     real = DTYPES[np.dtype(dtype_name)]
 
@@ -118,7 +123,7 @@ def _peaks_tiled_kernel(dtype_name: str, tile: int):
         forces: ti.types.ndarray(dtype=real, ndim=2),
         base: ti.types.ndarray(dtype=ti.i32, ndim=3),
         first: ti.types.ndarray(dtype=ti.i32, ndim=2),
-        delta: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        d: ti.template(),
         width: ti.types.ndarray(dtype=ti.i32, ndim=2),
         step: ti.i32,
         scale: real,
@@ -128,25 +133,49 @@ def _peaks_tiled_kernel(dtype_name: str, tile: int):
         n_taps = kv.shape[1]
         for t, w in ti.ndrange(out.shape[0], out.shape[1]):
             n0 = first[t, w]
-            d = delta[t, w]
             best = ti.Vector([-ti.math.inf] * tile, dt=real)
-            for m in range(width[t, w]):
+            for mm in range((width[t, w] + 1) // 2):
+                m = 2 * mm
+                # two window steps at once: rows g and g − step, forces shifted by one
                 acc = ti.Vector([0.0] * tile, dt=real)
+                acc1 = ti.Vector([0.0] * tile, dt=real)
                 n = n0 + m
+                pair = m + 1 < width[t, w]
                 for i in range(forces.shape[0]):
                     g = base[t, w, i] - step * m
-                    if g >= 0 and g < n_rows - 1:
-                        jlim = ti.min(n + 1, n_taps)  # p index >= 0 for every s
+                    g1 = g - step
+                    ok0 = g >= 0 and g < n_rows - 1
+                    ok1 = pair and g1 >= 0 and g1 < n_rows - 1
+                    if ok0 and ok1:
+                        jlim = ti.min(n + 1, n_taps)
                         for j in range(jlim):
-                            kij = kv[g, j]
+                            k0 = kv[g, j]
+                            k1 = kv[g1, j]
                             for s in ti.static(range(tile)):
-                                acc[s] += kij * forces[i, n + s * d - j]
+                                acc[s] += k0 * forces[i, n + s * d - j]
+                                acc1[s] += k1 * forces[i, n + 1 + s * d - j]
                         for j in range(jlim, n_taps):
-                            kij = kv[g, j]
+                            k0 = kv[g, j]
+                            k1 = kv[g1, j]
                             for s in ti.static(range(tile)):
-                                acc[s] += kij * forces[i, ti.max(n + s * d - j, 0)]
+                                acc[s] += k0 * forces[i, ti.max(n + s * d - j, 0)]
+                                acc1[s] += k1 * forces[i, ti.max(n + 1 + s * d - j, 0)]
+                    else:
+                        if ok0:
+                            for j in range(n_taps):
+                                k0 = kv[g, j]
+                                for s in ti.static(range(tile)):
+                                    acc[s] += k0 * forces[i, ti.max(n + s * d - j, 0)]
+                        if ok1:
+                            for j in range(n_taps):
+                                k1 = kv[g1, j]
+                                for s in ti.static(range(tile)):
+                                    acc1[s] += k1 * forces[i, ti.max(n + 1 + s * d - j, 0)]
                 for s in ti.static(range(tile)):
                     best[s] = ti.max(best[s], scale * acc[s])
+                if pair:
+                    for s in ti.static(range(tile)):
+                        best[s] = ti.max(best[s], scale * acc1[s])
             for s in ti.static(range(tile)):
                 out[t, w, s] = best[s]
 
@@ -185,23 +214,29 @@ def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
     start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
     if out.dtype != kv.dtype or out.shape != start.shape or not out.flags.c_contiguous:
         raise ValueError("out must be C-contiguous [n_stations, n_windows] of kv's dtype")
-    tiles = _tiles(u0, step, start, stop, TILE)
+    tile = TILE[kv.dtype.name]
+    tiles = _tiles(u0, step, start, stop, tile)
     rest = np.ones(u0.shape[0], dtype=bool)
     if tiles is not None and tiles[0].any():
         good, first, delta, width, base = tiles
-        sel = np.nonzero(good)[0]
-        tout = np.empty((sel.size, start.shape[1], TILE), dtype=kv.dtype)
-        _peaks_tiled_kernel(kv.dtype.name, TILE)(
-            kv, forces,
-            np.ascontiguousarray(base[sel], dtype=np.int32),
-            np.ascontiguousarray(first[sel], dtype=np.int32),
-            np.ascontiguousarray(delta[sel], dtype=np.int32),
-            np.ascontiguousarray(width[sel], dtype=np.int32),
-            int(round(step)), float(scale), tout,
-        )
-        idx = (sel[:, None] * TILE + np.arange(TILE)[None, :]).ravel()
-        out[idx] = tout.transpose(0, 2, 1).reshape(-1, start.shape[1])
-        rest[idx] = False
+        # the station stride is a compile-time constant, so the loads over a tile are
+        # one vector load when it is 1; each stride in use compiles once
+        for d in np.unique(delta[good]):
+            sel = np.nonzero(good & np.all(delta == d, axis=1))[0]
+            if sel.size == 0 or d > 64:
+                continue
+            tout = np.empty((sel.size, start.shape[1], tile), dtype=kv.dtype)
+            _peaks_tiled_kernel(kv.dtype.name, tile)(
+                kv, forces,
+                np.ascontiguousarray(base[sel], dtype=np.int32),
+                np.ascontiguousarray(first[sel], dtype=np.int32),
+                int(d),
+                np.ascontiguousarray(width[sel], dtype=np.int32),
+                int(round(step)), float(scale), tout,
+            )
+            idx = (sel[:, None] * tile + np.arange(tile)[None, :]).ravel()
+            out[idx] = tout.transpose(0, 2, 1).reshape(-1, start.shape[1])
+            rest[idx] = False
     if rest.all():
         _peaks_kernel(kv.dtype.name)(kv, forces, u0, float(step), float(scale), start, stop, out)
     elif rest.any():

@@ -53,7 +53,7 @@ class Settings:
     step_spacing_s: float = 1.0 / 300.0
     strain_spacing_m: float = 0.15
     response_dx_m: float = 0.05
-    vehicle_dt_s: float = 0.001
+    vehicle_dt_s: float = 0.002
     settle_s: float = 2.0
     backend: str = "taichi"
 

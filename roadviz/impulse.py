@@ -99,11 +99,17 @@ def impulse_response(
     n = int(n_fft)
     omega = 2.0 * np.pi * np.arange(n // 2 + 1) / (n * dt)
     x = np.atleast_1d(np.asarray(x, float))
-    hw = beam.receptance(quantity, x[:, None], omega[None, :], contact_length_m=contact_length_m)
-    hw = hw * gaussian_window(omega, dt, window_at_nyquist)
-    if n % 2 == 0:
-        hw[:, -1] = hw[:, -1].real  # the Nyquist term of a real sequence
-    return np.fft.irfft(hw, n=n, axis=1) / dt
+    win = gaussian_window(omega, dt, window_at_nyquist)
+    out = np.empty((x.size, n))
+    rows = max(1, 2**22 // omega.size)  # bound the complex temporaries to ~100 MB
+    for a in range(0, x.size, rows):
+        xs = x[a : a + rows, None]
+        hw = beam.receptance(quantity, xs, omega[None, :], contact_length_m=contact_length_m)
+        hw *= win
+        if n % 2 == 0:
+            hw[:, -1] = hw[:, -1].real  # the Nyquist term of a real sequence
+        out[a : a + rows] = np.fft.irfft(hw, n=n, axis=1) / dt
+    return out
 
 
 def default_grid(
@@ -145,7 +151,7 @@ def default_grid(
     return ImpulseGrid(dx, n_off, n_taps, n_fft, window_at_nyquist)
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=16)
 def _table(beam, quantity, dt, grid, contact_length_m):
     full = impulse_response(
         beam,

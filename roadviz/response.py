@@ -34,7 +34,7 @@ BACKENDS = ("taichi", "numpy")
 DTYPES = ("float32", "float64")
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def _kv(beam, quantity, speed, dt, contact_length_m, grid):
     h, grid = impulse_table(beam, quantity, dt=dt, grid=grid, contact_length_m=contact_length_m)
     dx, n_taps = grid.dx_m, grid.n_taps

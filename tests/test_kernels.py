@@ -107,3 +107,30 @@ def test_superposition_of_axles(ti, seed, n_axles):
     parts = sum(_run(f[i : i + 1], offsets[i : i + 1], stations, quantity="strain", contact=0.2)
                 for i in range(n_axles))
     assert np.abs(total - parts).max() <= 1e-12 * np.abs(total).max()
+
+
+@pytest.mark.parametrize("dtype, tol", [(np.float64, 1e-10), (np.float32, 1e-5)])
+@pytest.mark.parametrize("delta", [1, 3])
+def test_tiled_window_peaks_match_reference(ti, dtype, tol, delta):
+    """Stations on the VΔt grid with windows moving with the vehicle share K_V rows and take
+    the tiled kernel; a perturbed window and the partial last tile take the general one."""
+    from kernels import reductions
+    from roadviz.response import window_peaks
+
+    speed = 20.0
+    n_st = 2 * reductions.TILE[np.dtype(dtype).name] + 3
+    stations = 2.0 + np.arange(n_st) * speed * DT * delta
+    arrive = np.rint(stations / (speed * DT)).astype(int)
+    start = arrive[:, None] + np.array([-30, 10])[None, :]
+    stop = start + 45
+    start[1, 1] += 1  # breaks the first tile
+    forces = _forces(5, n_steps=int(arrive.max()) + 60)
+    kw = dict(quantity="strain", speed=speed, forces=forces, axle_offsets=[0.0, -1.4], dt=DT,
+              stations=stations, window_start=start, window_stop=stop, contact_length_m=0.2)
+    ref = window_peaks(BEAM, **kw, backend="numpy")
+    got = window_peaks(BEAM, **kw, backend="taichi", dtype=dtype)
+    assert got.dtype == dtype
+    assert np.abs(got - ref).max() <= tol * np.abs(ref).max()
+    tiles = reductions._tiles(np.rint((stations[:, None] - [0.0, -1.4]) / (speed * DT)), 1.0,
+                              start, stop, reductions.TILE[np.dtype(dtype).name])
+    assert list(tiles[0]) == [False, True]

@@ -27,6 +27,10 @@ def test_flat_road_force_criteria_equal_nondynamic(ti):
     for crit in ("aggregate_force", "fatigue_stress"):
         for stat in ("p95", "p99", "max", "mean"):
             assert _norm(result, crit, stat) == pytest.approx(1.0, abs=1e-8)
+    # Miner sum of the static wheel loads by hand: 100 Σ (P_i / A_i / 1 kPa)^4.8 / 2.8e19 %
+    loads = vehicle.static_wheel_loads_n()
+    by_hand = 100 * sum((p / a / 1e3) ** 4.8 for p, a in zip(loads, vehicle.tyre_contact_area_m2)) / 2.8e19
+    np.testing.assert_allclose(st["fatigue_stress_pct"].to_numpy(), by_hand, rtol=1e-9)
 
 
 def test_flat_road_slow_speed_response_tends_to_quasi_static(ti):

@@ -77,6 +77,8 @@ def _err(capsys, argv):
         (["sweep", "--profiles", "flat", "--speeds-mps", "a:b:c"], "--speeds-mps"),
         (["run", "--profile", "flat", "--speed-mps", "10", "--length-m", "8"], "too short"),
         (["run", "--profile", "flat", "--speed-mps", "10", "--backend", "cuda9"], "--backend"),
+        (["run", "--profile", "flat", "--speed-mps", "10", "--setting", "warp=9"], "warp"),
+        (["run", "--profile", "flat", "--speed-mps", "10", "--setting", "settle_s=-1"], "settle_s"),
     ],
 )
 def test_cli_bad_input_is_one_line(ti, tmp_path, capsys, argv, needle):
@@ -121,3 +123,39 @@ def test_cli_help_and_no_traceback_in_a_real_process(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1
     assert not any(Path(tmp_path).iterdir())
+
+
+def test_sweep_killed_by_a_signal_resumes_without_loss_or_duplicates(ti, tmp_path):
+    """SIGKILL a real ``roadviz sweep`` once it has finished a case; run it again."""
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "sweep"
+    argv = [sys.executable, "-m", "roadviz", "sweep", "--profiles", "flat,step-12mm",
+            "--speeds-mps", "10:25:5", "--length-m", "70", "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        done = list((out / "cases").glob("*/case.json")) if (out / "cases").is_dir() else []
+        if done:
+            break
+        time.sleep(0.05)
+    killed = proc.poll() is None
+    if killed:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    finished_before = len(list((out / "cases").glob("*/case.json")))
+    assert finished_before >= 1
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"{8 - finished_before} run, {finished_before} already done" in r.stdout
+    assert not list((out / "cases").glob(".tmp-*"))
+    whole = tmp_path / "whole"
+    assert subprocess.run([*argv[:-1], str(whole)], capture_output=True, timeout=300).returncode == 0
+    for name in ("stations", "summary", "wheels"):
+        a = tables.read_table(out / f"{name}.parquet", name)
+        b = tables.read_table(whole / f"{name}.parquet", name)
+        assert_frame_equal(a, b)
+        if name == "summary":
+            assert a.select(pl.col("case").n_unique()).item() == 8

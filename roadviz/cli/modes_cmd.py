@@ -42,6 +42,16 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps([m.as_dict() for m in modes], indent=2))
         return 0
     print(f"{vehicle.name}: natural modes of the linearised model (§4.3, Table 1)")
+    if vehicle.system.n_ch:
+        from roadviz.vehicle.modes import equivalent_linear
+
+        k_eq, c_eq, _ = equivalent_linear(vehicle)
+        lin = vehicle.linearisation
+        for label, k, c in zip(vehicle.system.ch_labels, k_eq, c_eq, strict=True):
+            print(
+                f"  {label}: linearised at {lin['amplitude_m'] * 1e3:g} mm, "
+                f"{lin['frequency_hz']:g} Hz -> k_eq {k / 1e6:.3g} MN/m, c_eq {c / 1e3:.3g} kN s/m"
+            )
     print(f"{'f (Hz)':>8}  {'zeta':>6}  mode")
     for m in modes:
         print(f"{m.frequency_hz:8.2f}  {m.damping_ratio:6.3f}  {m.description}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 
 from roadviz.case import BACKENDS, Case, Settings
@@ -23,6 +24,9 @@ def add_case_options(p: argparse.ArgumentParser, *, profile: bool = True) -> Non
                    help="profile length, m (default 250 for random profiles, 60 otherwise)")
     p.add_argument("--backend", default="taichi", help=f"superposition backend: {'|'.join(BACKENDS)}")
     p.add_argument("--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}")
+    names = ", ".join(f.name for f in dataclasses.fields(Settings) if f.name != "backend")
+    p.add_argument("--setting", action="append", default=[], metavar="NAME=VALUE",
+                   help=f"override a numerical setting (repeatable): {names}")
 
 
 def parse_float(text: str, name: str, *, positive: bool = True) -> float:
@@ -62,6 +66,21 @@ def parse_speeds(text: str) -> list[float]:
     return speeds
 
 
+def parse_settings(items: list[str], *, backend: str) -> Settings:
+    """``["settle_s=1.5", ...]`` → :class:`Settings` (unknown names refused by name)."""
+    names = {f.name for f in dataclasses.fields(Settings)} - {"backend"}
+    values = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise InputError(f"--setting '{item}' is malformed; allowed: NAME=VALUE")
+        if name not in names:
+            raise InputError(f"--setting '{name}' is unknown; allowed: {', '.join(sorted(names))}")
+        values[name] = parse_float(text, f"--setting {name}", positive=False)
+    return Settings(backend=backend, **values)
+
+
 def check_choices(args) -> None:
     if args.backend not in BACKENDS:
         raise InputError(f"--backend '{args.backend}' is unknown; allowed: {', '.join(BACKENDS)}")
@@ -94,7 +113,7 @@ def make_cases(args, profiles: list[str], speeds: list[float]) -> list[Case]:
     for spec in profiles:
         check_profile_spec(spec)
     check_files(args)
-    settings = Settings(backend=args.backend)
+    settings = parse_settings(args.setting, backend=args.backend)
     return [
         Case(profile=p, speed_mps=v, seed=seed, length_m=length, vehicle=args.vehicle,
              pavement=args.pavement, damage=args.damage, settings=settings)

@@ -63,7 +63,16 @@ def main(args) -> int:
     beam = pipeline.load_beam(str(cases[0].pavement))
     from roadviz.figures import pavement as pavement_figs
 
-    written += pavement_figs.all_figures(beam, figs)
+    written += [
+        pavement_figs.figure3_transfer_functions(beam, figs / "fig03_transfer_functions.png"),
+        pavement_figs.figure4_impulse_responses(beam, figs / "fig04_impulse_responses.png"),
+        pavement_figs.figure16_speed_effect(beam, figs / "fig16_speed_effect.png"),
+    ]
+    from roadviz.speed_effect import moving_load_table
+
+    moving = moving_load_table(beam, [0.0, *range(5, 45, 5)],
+                               contact_length_m=float(vehicle.tyre_contact_length_m[0]))
+    tables.write_atomic(out / "moving_load.csv", lambda p: moving.write_csv(p))
     measured = findings.measure(stations, summary, step_x_m=step_x)
     from roadviz.atomic import write_text_atomic
 

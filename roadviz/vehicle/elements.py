@@ -125,18 +125,20 @@ def parse_element(table: Any, *, where: str, bodies: set[str]) -> ElementSpec:
     param_table = {
         k: v for k, v in table.items() if k not in ("type", "group") and k not in node_keys
     }
-    params = take(
-        param_table, where=where, required=(*spec["params"], *x_keys), optional=()
-    )
+    params = take(param_table, where=where, required=(*spec["params"], *x_keys), optional=())
     for key, value in params.items():
         if key in _POSITIVE:
             require_positive(key, value, where=where)
         elif key in _NON_NEGATIVE:
             require_positive(key, value, where=where, allow_zero=True)
-    if kind == "leaf_spring" and params["lower_stiffness_n_per_m"] > params["upper_stiffness_n_per_m"]:
+    if (
+        kind == "leaf_spring"
+        and params["lower_stiffness_n_per_m"] > params["upper_stiffness_n_per_m"]
+    ):
         raise InputError(
             f"{where}: lower_stiffness_n_per_m = {params['lower_stiffness_n_per_m']:g} exceeds "
-            f"upper_stiffness_n_per_m = {params['upper_stiffness_n_per_m']:g}; allowed: lower <= upper"
+            f"upper_stiffness_n_per_m = {params['upper_stiffness_n_per_m']:g}; "
+            f"allowed: lower <= upper"
         )
     if kind == "air_spring" and params["polytropic_index"] < 1.0:
         raise InputError(

@@ -38,7 +38,7 @@ def vehicle_path(name: str) -> Path:
     return dataset("vehicles", f"{name}.toml")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Vehicle:
     """A pitch-plane vehicle model: bodies, axles and elements (§4.1).
 
@@ -53,6 +53,10 @@ class Vehicle:
     tyre_contact_length_m, tyre_contact_area_m2 : ndarray, `[n_axles]`
     linearisation : dict
         ``amplitude_m`` and ``frequency_hz`` of the equivalent linearisation (§4.3).
+    system : System
+        The assembled equations (:mod:`roadviz.vehicle.system`).
+    statics : Statics
+        The static state (:mod:`roadviz.vehicle.statics`).
     """
 
     name: str
@@ -164,7 +168,9 @@ def load_vehicle(path: str | Path) -> Vehicle:
 
 def _named_tables(table, *, where, parse):
     if not isinstance(table, dict) or not table:
-        raise InputError(f"{where}: expected at least one [{where.rsplit(': ', 1)[-1]}.<name>] table")
+        raise InputError(
+            f"{where}: expected at least one [{where.rsplit(': ', 1)[-1]}.<name>] table"
+        )
     return {k: parse(k, v, where=f"{where}.{k}") for k, v in table.items()}
 
 
@@ -257,7 +263,9 @@ def _assemble(bodies, axles, elements: list[ElementSpec], *, where: str):
     def leaf_row(el: ElementSpec, lev_end: str | None, lev: ElementSpec | None) -> np.ndarray:
         a = el.nodes["axle"]
         if a not in axles:
-            raise InputError(f"{el.where}: axle = {a!r} does not exist (allowed: {', '.join(axles)})")
+            raise InputError(
+                f"{el.where}: axle = {a!r} does not exist (allowed: {', '.join(axles)})"
+            )
         ends = []
         for key in ("front", "rear"):
             node = el.nodes[key]
@@ -288,9 +296,7 @@ def _assemble(bodies, axles, elements: list[ElementSpec], *, where: str):
                     f"{lw}: {key} = {a!r} does not exist (allowed: {', '.join(axles)})"
                 )
             found = [
-                i
-                for i, el in enumerate(leaves)
-                if el.nodes["axle"] == a and el.nodes[end] == lname
+                i for i, el in enumerate(leaves) if el.nodes["axle"] == a and el.nodes[end] == lname
             ]
             if len(found) != 1:
                 raise InputError(
@@ -335,9 +341,11 @@ def _assemble(bodies, axles, elements: list[ElementSpec], *, where: str):
     members = []
     for b in bodies:
         xs = sorted(set(attach_x[b]))
-        rows = [row(b, x, el=None, key="") for x in xs] if b in pitch else [
-            row(b, None, el=None, key="")
-        ]
+        rows = (
+            [row(b, x, el=None, key="") for x in xs]
+            if b in pitch
+            else [row(b, None, el=None, key="")]
+        )
         members.append((b, np.array(rows)))
     for a in axles:
         members.append((a, np.eye(nq)[[index[a]]]))

@@ -78,7 +78,11 @@ def equivalent_linear(vehicle):
 
 def linear_matrices(vehicle):
     """Mass, damping and stiffness matrices ``[n_q, n_q]`` of the linearised model."""
-    lin = vehicle.linearised().system if vehicle.system.n_ch or vehicle.system.n_air else vehicle.system
+    lin = (
+        vehicle.linearised().system
+        if vehicle.system.n_ch or vehicle.system.n_air
+        else vehicle.system
+    )
     m = np.diag(lin.mass)
     c = lin.c_lin.copy()
     k = lin.k_lin.copy()
@@ -151,10 +155,13 @@ def describe(vehicle, shape: np.ndarray, *, threshold: float = 0.2) -> str:
     levs = [b for b in bodies if b.startswith("leveller ")]
     bodies = [b for b in bodies if b not in levs]
     still = [
-        b for b, _ in members
+        b
+        for b, _ in members
         if b not in moving and b not in vehicle.axle_names and not b.startswith("leveller ")
     ]
-    n_bodies = sum(1 for b, _ in members if b not in vehicle.axle_names and not b.startswith("leveller "))
+    n_bodies = sum(
+        1 for b, _ in members if b not in vehicle.axle_names and not b.startswith("leveller ")
+    )
 
     def body_word(b):
         return "sprung mass" if n_bodies == 1 else b
@@ -181,8 +188,7 @@ def describe(vehicle, shape: np.ndarray, *, threshold: float = 0.2) -> str:
             parts.append(f"axles bouncing {ph}")
     elif bodies:
         parts.append(f"{', '.join(map(body_word, bodies))} bouncing and pitching")
-    for lev in levs:
-        parts.append("load-leveller pitch")
+    parts.extend("load-leveller pitch" for _ in levs)
     if axles and still:
         parts.append(f"{', '.join(map(body_word, still))} stationary")
     text = ", ".join(parts) if parts else "no motion"

@@ -9,7 +9,8 @@ Integration: the classical fourth-order Runge–Kutta method at a fixed step
 ``h = dt_s / m <= max_step_s``, applied to all cases of :func:`simulate_many` at once as
 one state array ``[n_state, n_cases]`` so that numpy works on every speed in each
 operation. The right-hand side is the nonlinear model itself: tyres that never pull (the
-force is ``max(0, P_static + k (r - z) + c (r' - z'))``), Fancher leaf springs as a rate
+force is ``max(0, P_static + k (r - z) + c (r' - z'))`` while the tyre spring is
+compressed, zero while the wheel is in the air), Fancher leaf springs as a rate
 law (:mod:`roadviz.vehicle.leaf`), polytropic air springs and linear elements. The road
 input is the exact moving average of the piecewise-linear profile (and its exact
 derivative), so the inputs are continuous and can be sampled at the Runge–Kutta stages.
@@ -55,7 +56,7 @@ class Liftoff:
     duration_s: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Simulation:
     """Wheel forces of one run (§5).
 
@@ -174,8 +175,10 @@ def make_rhs(vehicle):
     """The right-hand side ``f(Y, u) -> (dY/dt, dP)`` for states ``Y`` `[n_y, n_cases]`.
 
     ``Y`` stacks the coordinates from the static state ``[n_q]``, their rates ``[n_q]`` and
-    the leaf-channel forces ``[n_ch]``; ``u`` `[n_axles, n_cases]` is ``k r + c r'`` of each
-    tyre's road input. ``dP`` is the tyre forces less their static values.
+    the leaf-channel forces ``[n_ch]``; ``u`` `[2 n_axles, n_cases]` stacks ``k r`` and
+    ``c r'`` of each tyre's road input. ``dP`` is the tyre forces less their static values:
+    a tyre whose spring is extended past its free length is in the air and carries
+    nothing, otherwise it carries ``max(0, spring + damper)``.
     """
     sys, st = vehicle.system, vehicle.statics
     nq, nax, nch, nair = sys.n_q, sys.tyre_q.size, sys.n_ch, sys.n_air
@@ -186,7 +189,8 @@ def make_rhs(vehicle):
     big = np.vstack(
         [
             np.hstack([-minv[:, None] * sys.k_lin, -minv[:, None] * sys.c_lin]),
-            np.hstack([-(e * sys.tyre_k).T, -(e * sys.tyre_c).T]),
+            np.hstack([-(e * sys.tyre_k).T, np.zeros((nax, nq))]),
+            np.hstack([np.zeros((nax, nq)), -(e * sys.tyre_c).T]),
             np.hstack([sys.ch_d, zero]),
             np.hstack([zero, sys.ch_d]),
             np.hstack([sys.air_d, np.zeros((nair, nq))]),
@@ -196,7 +200,8 @@ def make_rhs(vehicle):
     bg = -minv[:, None] * sys.ch_g.T
     ba = -minv[:, None] * sys.air_d.T
     neg_ps = -st.wheel_n[:, None]
-    i_t, i_d, i_dd, i_a = nq, nq + nax, nq + nax + nch, nq + nax + 2 * nch
+    i_t, i_c = nq, nq + nax
+    i_d, i_dd, i_a = nq + 2 * nax, nq + 2 * nax + nch, nq + 2 * nax + 2 * nch
     inv_b = (1.0 / sys.ch_beta)[:, None]
     d_s = st.ch_deflection_m[:, None]
     k_up, k_lo = sys.ch_k_up[:, None], sys.ch_k_lo[:, None]
@@ -209,7 +214,8 @@ def make_rhs(vehicle):
 
     def rhs(y, u):
         z = big @ y[: 2 * nq]
-        dp = np.maximum(z[i_t:i_d] + u, neg_ps)
+        spring = z[i_t:i_c] + u[:nax]
+        dp = np.where(spring > neg_ps, np.maximum(spring + z[i_c:i_d] + u[nax:], neg_ps), neg_ps)
         acc = z[:nq] + bt @ dp
         parts = [y[nq : 2 * nq], acc]
         if nch:
@@ -221,7 +227,8 @@ def make_rhs(vehicle):
             parts.append(kt * dd)
         if nair:
             da = z[i_a:]
-            acc += ba @ (air_p * ((1.0 - air_av * da) ** -air_n - 1.0))
+            vol = np.maximum(1.0 - air_av * da, 0.05)  # bottoming out: 20x pressure at most
+            acc += ba @ (air_p * (vol**-air_n - 1.0))
         return np.concatenate(parts), dp
 
     return rhs
@@ -262,7 +269,66 @@ def simulate(vehicle, profile, speed_mps: float, *, dt_s: float, max_step_s: flo
 def simulate_many(
     vehicle, profile, speeds_mps, *, dt_s: float, max_step_s: float = MAX_STEP_S
 ) -> list[Simulation]:
-    """:func:`simulate` for several speeds at once, batched into one state array."""
+    """:func:`simulate` for several speeds at once, batched into one state array.
+
+    Returns
+    -------
+    list of Simulation
+        One per speed, in the order given; each ends when its leading contact patch
+        reaches the profile's end.
+    """
+    run = prepare(vehicle, profile, speeds_mps, dt_s=dt_s, max_step_s=max_step_s)
+    rec, _ = integrate(vehicle, run)
+    static = vehicle.static_wheel_loads_n()
+    out = []
+    for c, v in enumerate(run.speeds):
+        p = rec[: (run.n_out[c] - 1) * run.m + 1, :, c] + static[None, :]
+        out.append(
+            Simulation(
+                t_s=run.dt_s * np.arange(run.n_out[c]),
+                forces_n=np.ascontiguousarray(p[:: run.m].T),
+                static_n=static.copy(),
+                speed_mps=float(v),
+                x_ref0_m=float(run.x_ref0),
+                axle_offsets_m=run.off.copy(),
+                liftoff=_liftoffs(p, run.h, run.x_ref0 + run.off, float(v)),
+                dt_s=float(run.dt_s),
+            )
+        )
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """Time grid and road inputs of a batch of runs (see :func:`prepare`)."""
+
+    road: _Road
+    speeds: np.ndarray
+    off: np.ndarray
+    lc: np.ndarray
+    tyre_k: np.ndarray
+    tyre_c: np.ndarray
+    x_ref0: float
+    dt_s: float
+    m: int
+    h: float
+    n_out: np.ndarray
+    n_int: int
+
+    def inputs(self, t: np.ndarray):
+        """``[k r; c r']`` `[n_t, 2 n_axles, n_cases]` and ``r`` `[n_t, n_axles, n_cases]`
+        under the tyres at times ``t``."""
+        x = self.x_ref0 + self.off[None, :, None] + self.speeds[None, None, :] * t[:, None, None]
+        r = np.empty_like(x)
+        rp = np.empty_like(x)
+        for i in range(self.off.size):
+            r[:, i], rp[:, i] = self.road.enveloped(x[:, i], self.lc[i])
+        k, c = self.tyre_k[None, :, None], self.tyre_c[None, :, None]
+        return np.concatenate([k * r, c * rp * self.speeds[None, None, :]], axis=1), r
+
+
+def prepare(vehicle, profile, speeds_mps, *, dt_s: float, max_step_s: float = MAX_STEP_S) -> Run:
+    """Check the arguments and lay out the runs' time grids (§5)."""
     speeds = np.atleast_1d(np.asarray(speeds_mps, dtype=float))
     if speeds.ndim != 1 or speeds.size == 0:
         raise InputError(f"speeds_mps = {speeds_mps!r}; allowed: one or more speeds (m/s)")
@@ -270,7 +336,8 @@ def simulate_many(
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"speed_mps = {v!r}; allowed: a finite speed > 0 (m/s)")
     for name, val in (("dt_s", dt_s), ("max_step_s", max_step_s)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+        ok = isinstance(val, (int, float)) and not isinstance(val, bool)
+        if not (ok and math.isfinite(val) and val > 0):
             raise InputError(f"{name} = {val!r}; allowed: a finite time step > 0 (s)")
     road = _Road(profile)
     off = np.asarray(vehicle.axle_offsets_m, dtype=float)
@@ -285,54 +352,56 @@ def simulate_many(
             f"patches; allowed: a longer profile"
         )
     m = max(1, math.ceil(dt_s / max_step_s - 1e-9))
-    h = dt_s / m
     n_out = np.floor(travel / speeds / dt_s + 1e-9).astype(int) + 1
-    n_int = int((n_out.max() - 1) * m)
-    sys = vehicle.system
-    kt, ct = sys.tyre_k[None, :, None], sys.tyre_c[None, :, None]
+    return Run(
+        road=road,
+        speeds=speeds,
+        off=off,
+        lc=lc,
+        tyre_k=vehicle.system.tyre_k,
+        tyre_c=vehicle.system.tyre_c,
+        x_ref0=float(x_ref0),
+        dt_s=float(dt_s),
+        m=m,
+        h=dt_s / m,
+        n_out=n_out,
+        n_int=int((n_out.max() - 1) * m),
+    )
 
-    def inputs(t):
-        """``k r + c r'`` `[len(t), n_axles, n_cases]` and heights at times ``t``."""
-        x = x_ref0 + off[None, :, None] + speeds[None, None, :] * t[:, None, None]
-        r = np.empty_like(x)
-        rp = np.empty_like(x)
-        for i in range(off.size):
-            r[:, i], rp[:, i] = road.enveloped(x[:, i], lc[i])
-        return kt * r + ct * rp * speeds[None, None, :], r
 
+def integrate(vehicle, run: Run, *, record_states: bool = False):
+    """Fixed-step RK4 over all cases of ``run`` at once.
+
+    Returns
+    -------
+    dp : ndarray, `[n_int + 1, n_axles, n_cases]`
+        Tyre forces less their static values at every integration step.
+    states : ndarray, `[n_int + 1, n_y, n_cases]` or None
+        The state at every step, when ``record_states``.
+    """
     rhs = make_rhs(vehicle)
-    u0, r0 = inputs(np.zeros(1))
+    h, n_int = run.h, run.n_int
+    _, r0 = run.inputs(np.zeros(1))
     y = initial_state(vehicle, r0[0])
-    rec = np.empty((n_int + 1, off.size, speeds.size))
+    rec = np.empty((n_int + 1, run.off.size, run.speeds.size))
+    states = np.empty((n_int + 1, *y.shape)) if record_states else None
+    half = 0.5 * h
     for start in range(0, n_int, _BLOCK):
         stop = min(n_int, start + _BLOCK)
-        u, _ = inputs(h * np.arange(2 * start, 2 * stop + 1) / 2.0)
-        half = 0.5 * h
+        u, _ = run.inputs(h * np.arange(2 * start, 2 * stop + 1) / 2.0)
         for j in range(stop - start):
+            if record_states:
+                states[start + j] = y
             k1, rec[start + j] = rhs(y, u[2 * j])
             k2, _ = rhs(y + half * k1, u[2 * j + 1])
             k3, _ = rhs(y + half * k2, u[2 * j + 1])
             k4, _ = rhs(y + h * k3, u[2 * j + 2])
             y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-    u_end, _ = inputs(np.array([n_int * h]))
+    u_end, _ = run.inputs(np.array([n_int * h]))
     rec[n_int] = rhs(y, u_end[0])[1]
-    static = vehicle.static_wheel_loads_n()
-    out = []
-    for c, v in enumerate(speeds):
-        p = rec[: (n_out[c] - 1) * m + 1, :, c] + static[None, :]
-        out.append(
-            Simulation(
-                t_s=dt_s * np.arange(n_out[c]),
-                forces_n=np.ascontiguousarray(p[::m].T),
-                static_n=static.copy(),
-                speed_mps=float(v),
-                x_ref0_m=float(x_ref0),
-                axle_offsets_m=off.copy(),
-                liftoff=_liftoffs(p, h, x_ref0 + off, float(v)),
-                dt_s=float(dt_s),
-            )
-        )
-    return out
+    if record_states:
+        states[n_int] = y
+    return rec, states
 
 
 def _liftoffs(p: np.ndarray, h: float, x0: np.ndarray, v: float) -> tuple:
@@ -342,6 +411,8 @@ def _liftoffs(p: np.ndarray, h: float, x0: np.ndarray, v: float) -> tuple:
         air = np.concatenate([[False], p[:, i] <= 0.0, [False]])
         edges = np.flatnonzero(np.diff(air.astype(np.int8)))
         for a, b in zip(edges[::2], edges[1::2], strict=True):
-            recs.append(Liftoff(axle=i, x_m=float(x0[i] + v * a * h), duration_s=float((b - a) * h)))
+            recs.append(
+                Liftoff(axle=i, x_m=float(x0[i] + v * a * h), duration_s=float((b - a) * h))
+            )
     recs.sort(key=lambda r: (r.x_m, r.axle))
     return tuple(recs)
