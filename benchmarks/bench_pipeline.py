@@ -26,28 +26,46 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 def shares(stages: dict) -> str:
     total = sum(stages.values()) or 1.0
-    return ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f} %)" for k, v in sorted(stages.items(), key=lambda kv: -kv[1]))
+    return ", ".join(
+        f"{k} {v:.1f} s ({100 * v / total:.0f} %)"
+        for k, v in sorted(stages.items(), key=lambda kv: -kv[1])
+    )
 
 
 def main() -> None:
     quick = "--quick" in sys.argv
     speeds = "10:40:10" if quick else "5:40:1"
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = dict(os.environ, TI_OFFLINE_CACHE="0")
         t0 = time.perf_counter()
         r = subprocess.run(
-            [sys.executable, "-m", "roadviz", "reproduce", "--out", str(tmp / "cold"), "--speeds-mps", speeds],
-            env=env, capture_output=True, text=True,
+            [
+                sys.executable,
+                "-m",
+                "roadviz",
+                "reproduce",
+                "--out",
+                str(tmp / "cold"),
+                "--speeds-mps",
+                speeds,
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
         )
         cold = time.perf_counter() - t0
         if r.returncode:
             print(r.stderr)
             raise SystemExit(1)
         t = json.loads((tmp / "cold" / "timings.json").read_text())
-        print(f"reproduce cold ({speeds} m/s, 3 profiles, {t['cases_run']} cases): {cold:.1f} s wall "
-              f"(cases {t['cases_s']:.1f} s, figures {t['figures_s']:.1f} s; process start and imports the rest)")
+        print(
+            f"reproduce cold ({speeds} m/s, 3 profiles, {t['cases_run']} cases): {cold:.1f} s wall "
+            f"(cases {t['cases_s']:.1f} s, figures {t['figures_s']:.1f} s; process start and imports the rest)"
+        )
         print(f"  stages: {shares(t['stages_s'])}   target < 60 s cold")
 
         from roadviz.cli import main as cli
@@ -59,7 +77,9 @@ def main() -> None:
         cli(["reproduce", "--out", str(tmp / "w2"), "--speeds-mps", speeds])
         warm = time.perf_counter() - t0
         t = json.loads((tmp / "w2" / "timings.json").read_text())
-        print(f"reproduce warm: {warm:.1f} s (cases {t['cases_s']:.1f} s, figures {t['figures_s']:.1f} s)")
+        print(
+            f"reproduce warm: {warm:.1f} s (cases {t['cases_s']:.1f} s, figures {t['figures_s']:.1f} s)"
+        )
         print(f"  stages: {shares(t['stages_s'])}")
 
     from roadviz import pipeline
@@ -75,8 +95,10 @@ def main() -> None:
         stages.append(res.timings_s)
     med = statistics.median(times)
     st = {k: statistics.median(s[k] for s in stages) for k in stages[0]}
-    print(f"one case (profile 1, 30 m/s, 200 m, {res.stations.height} stations) warm: median {med * 1e3:.0f} ms "
-          f"of 7 (min {min(times) * 1e3:.0f}, max {max(times) * 1e3:.0f})   target < 300 ms")
+    print(
+        f"one case (profile 1, 30 m/s, 200 m, {res.stations.height} stations) warm: median {med * 1e3:.0f} ms "
+        f"of 7 (min {min(times) * 1e3:.0f}, max {max(times) * 1e3:.0f})   target < 300 ms"
+    )
     print(f"  stages: {shares(st)}")
 
 

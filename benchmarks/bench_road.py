@@ -31,7 +31,7 @@ def loop_iri(profile) -> float:
     k = max(1, round(0.25 / profile.dx_m))
     y = profile.z_m
     i11 = round(11.0 / profile.dx_m)
-    s0 = (y[i11] - y[0]) / (i11 * profile.dx_m)
+    s0 = (y[i11] - y[0]) / 11.0  # E1926: over exactly 11 m
     z = np.array([s0, 0.0, s0, 0.0])
     acc = 0.0
     for i in range(profile.n - k):

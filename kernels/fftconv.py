@@ -31,7 +31,11 @@ import taichi as ti
 
 from kernels.superposition import DTYPES
 
-LANES = 8  # sequences per vector transform (one 256-bit register of float32)
+LANES = {"float32": 16, "float64": 8}  # sequences per vector transform
+# Taichi's CPU backend hands out a range-for in chunks of at least 512 iterations (adaptive
+# block_dim), so a loop over a few long tasks would run on one thread: each task is spread
+# over SPREAD iterations, of which the first does the work, so that each is its own chunk.
+SPREAD = 512
 
 
 @functools.cache
@@ -49,76 +53,105 @@ def _tables(n_fft: int):
 @functools.cache
 def _kernels(dtype_name: str, n_fft: int):
     real = DTYPES[np.dtype(dtype_name)]
+    lanes = LANES[dtype_name]
+    vec = ti.types.vector(lanes, real)
     bits = n_fft.bit_length() - 1
     half_n = n_fft // 2
-    lanes = LANES
+
+    @ti.func
+    def at(t, n, c):
+        """Flat index of component ``c`` (0: real, 1: imaginary) of point ``n`` of
+        sequence group ``t``: buffers are 1-D so that addresses are cheap."""
+        return (t * n_fft + n) * 2 + c
+
+    @ti.func
+    def cmul(xr, xi, wr, wi):
+        return xr * wr - xi * wi, xr * wi + xi * wr
 
     @ti.func
     def transform(buf: ti.template(), t, tw: ti.template()):
-        """In place ``U(z)[n] = Σ_f z[f] e^{+2πi fn/N}`` of ``buf[t, :, :, v]`` for every
-        lane ``v``; the input is in bit-reversed order."""
-        # stage 0 (twiddle 1)
-        for q in range(half_n):
-            i0 = 2 * q
-            for c, v in ti.static(ti.ndrange(2, lanes)):
-                a = buf[t, i0, c, v]
-                b = buf[t, i0 + 1, c, v]
-                buf[t, i0, c, v] = a + b
-                buf[t, i0 + 1, c, v] = a - b
-        for s in range(1, bits):
+        """In place ``U(z)[n] = Σ_f z[f] e^{+2πi fn/N}`` of ``buf[at(t, :, :)]`` (every lane);
+        the input is in bit-reversed order. Radix-2 stages fused in pairs (radix 4)."""
+        if ti.static(bits % 2 == 1):
+            for q in range(half_n):  # stage 0 alone: twiddle 1
+                i0 = 2 * q
+                ar = buf[at(t, i0, 0)]
+                ai = buf[at(t, i0, 1)]
+                br = buf[at(t, i0 + 1, 0)]
+                bi = buf[at(t, i0 + 1, 1)]
+                buf[at(t, i0, 0)] = ar + br
+                buf[at(t, i0, 1)] = ai + bi
+                buf[at(t, i0 + 1, 0)] = ar - br
+                buf[at(t, i0 + 1, 1)] = ai - bi
+        for ss in range(bits // 2):
+            s = 2 * ss + bits % 2  # stages s and s + 1
             half = 1 << s
-            shift = bits - 1 - s
-            for q in range(half_n):
+            for q in range(n_fft // 4):
                 j = q & (half - 1)
-                i0 = ((q >> s) << (s + 1)) + j
-                i1 = i0 + half
-                wr = tw[j << shift, 0]
-                wi = tw[j << shift, 1]
-                for v in ti.static(range(lanes)):
-                    xr = buf[t, i1, 0, v]
-                    xi = buf[t, i1, 1, v]
-                    br = xr * wr - xi * wi
-                    bi = xr * wi + xi * wr
-                    ar = buf[t, i0, 0, v]
-                    ai = buf[t, i0, 1, v]
-                    buf[t, i0, 0, v] = ar + br
-                    buf[t, i0, 1, v] = ai + bi
-                    buf[t, i1, 0, v] = ar - br
-                    buf[t, i1, 1, v] = ai - bi
-
-    @ti.func
-    def filter_tap(kv: ti.template(), base, width, i, d, n) -> real:
-        """``c_i,d[n]``: ``K_V[base_i − d, (n + d) mod N]``, zero outside the table."""
-        val = ti.cast(0.0, real)
-        if d < width:
-            j = n + d
-            if j >= n_fft:
-                j -= n_fft
-            row = base[i] - d
-            if j < kv.shape[1] and row >= 0 and row < kv.shape[0] - 1:
-                val = kv[row, j]
-        return val
+                a0 = ((q >> s) << (s + 2)) + j
+                a1 = a0 + half
+                a2 = a1 + half
+                a3 = a2 + half
+                w1r = tw[j << (bits - 1 - s), 0]
+                w1i = tw[j << (bits - 1 - s), 1]
+                w2r = tw[j << (bits - 2 - s), 0]
+                w2i = tw[j << (bits - 2 - s), 1]
+                b1r, b1i = cmul(buf[at(t, a1, 0)], buf[at(t, a1, 1)], w1r, w1i)
+                b3r, b3i = cmul(buf[at(t, a3, 0)], buf[at(t, a3, 1)], w1r, w1i)
+                x0r = buf[at(t, a0, 0)]
+                x0i = buf[at(t, a0, 1)]
+                x2r = buf[at(t, a2, 0)]
+                x2i = buf[at(t, a2, 1)]
+                c2r, c2i = cmul(x2r + b3r, x2i + b3i, w2r, w2i)
+                # (x2 − b3)·w2·i
+                c3i, c3r = cmul(x2r - b3r, x2i - b3i, w2r, w2i)
+                c3r = -c3r
+                y0r = x0r + b1r
+                y0i = x0i + b1i
+                y1r = x0r - b1r
+                y1i = x0i - b1i
+                buf[at(t, a0, 0)] = y0r + c2r
+                buf[at(t, a0, 1)] = y0i + c2i
+                buf[at(t, a2, 0)] = y0r - c2r
+                buf[at(t, a2, 1)] = y0i - c2i
+                buf[at(t, a1, 0)] = y1r + c3r
+                buf[at(t, a1, 1)] = y1i + c3i
+                buf[at(t, a3, 0)] = y1r - c3r
+                buf[at(t, a3, 1)] = y1i - c3i
 
     @ti.kernel
     def filter_spectra(
         kv: ti.types.ndarray(dtype=real, ndim=2),
         base: ti.types.ndarray(dtype=ti.i32, ndim=1),
+        step: ti.i32,
         width: ti.i32,
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
-        zc: ti.types.ndarray(dtype=real, ndim=4),
+        zc: ti.types.ndarray(dtype=vec, ndim=1),
     ):
-        """``zc[i·G + g, :, :, v] = U(c_i,2p − i c_i,2p+1)``, ``p = g·LANES + v``."""
-        n_groups = zc.shape[0] // base.shape[0]
-        for t in range(zc.shape[0]):
+        """``zc[at(i·G + g, :, :)][v] = U(c_i,2p − i c_i,2p+1)``, ``p = g·LANES + v``, with
+        ``c_i,d[(j − d) mod N] = K_V[base_i − step·d, j]`` (zero outside the table). Steps
+        ``d >= width`` repeat ``d = width − 1``, so that they leave the peaks unchanged."""
+        n_groups = zc.shape[0] // (2 * n_fft * base.shape[0])
+        n_rows = kv.shape[0]
+        for it in range(zc.shape[0] // (2 * n_fft) * SPREAD):
+            if it % SPREAD != 0:
+                continue
+            t = it // SPREAD
             i = t // n_groups
             g = t % n_groups
             for n in range(n_fft):
-                rn = rev[n]
-                for v in ti.static(range(lanes)):
-                    d = 2 * (g * lanes + v)
-                    zc[t, rn, 0, v] = filter_tap(kv, base, width, i, d, n)
-                    zc[t, rn, 1, v] = -filter_tap(kv, base, width, i, d + 1, n)
+                zc[at(t, n, 0)] = vec(0.0)
+                zc[at(t, n, 1)] = vec(0.0)
+            for c, v in ti.static(ti.ndrange(2, lanes)):
+                d = ti.min(2 * (g * lanes + v) + c, width - 1)
+                row = base[i] - step * d
+                if row >= 0 and row < n_rows - 1:
+                    for j in range(kv.shape[1]):
+                        n = j - d
+                        if n < 0:
+                            n += n_fft
+                        zc[at(t, rev[n], c)][v] = kv[row, j] if ti.static(c == 0) else -kv[row, j]
             transform(zc, t, tw)
 
     @ti.kernel
@@ -129,66 +162,69 @@ def _kernels(dtype_name: str, n_fft: int):
         n_blocks: ti.i32,
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
-        xc: ti.types.ndarray(dtype=real, ndim=4),
+        xc: ti.types.ndarray(dtype=vec, ndim=1),
     ):
-        """``U(x_i,b)`` for sequence ``c = i·n_blocks + b`` in ``xc[c // LANES, :, :, c % LANES]``,
-        ``x_i,b[n] = p_i[lo + b·hop + n]`` (before 0: ``p_i[0]``)."""
+        """``U(x_i,b)`` for sequence ``c = i·n_blocks + b`` in lane ``c % LANES`` of
+        ``xc[c // LANES]``, ``x_i,b[n] = p_i[lo + b·hop + n]`` (before 0: ``p_i[0]``)."""
         n_steps = forces.shape[1]
         n_seq = forces.shape[0] * n_blocks
-        for t in range(xc.shape[0]):
+        for it in range(xc.shape[0] // (2 * n_fft) * SPREAD):
+            if it % SPREAD != 0:
+                continue
+            t = it // SPREAD
             for n in range(n_fft):
-                rn = rev[n]
+                re = vec(0.0)
                 for v in ti.static(range(lanes)):
                     c = t * lanes + v
-                    val = ti.cast(0.0, real)
                     if c < n_seq:
                         i = c // n_blocks
                         b = c % n_blocks
-                        m = ti.min(ti.max(lo + b * hop + n, 0), n_steps - 1)
-                        val = forces[i, m]
-                    xc[t, rn, 0, v] = val
-                    xc[t, rn, 1, v] = 0.0
+                        re[v] = forces[i, ti.min(ti.max(lo + b * hop + n, 0), n_steps - 1)]
+                xc[at(t, rev[n], 0)] = re
+                xc[at(t, rev[n], 1)] = vec(0.0)
             transform(xc, t, tw)
 
     @ti.kernel
     def peaks(
-        xc: ti.types.ndarray(dtype=real, ndim=4),
-        zc: ti.types.ndarray(dtype=real, ndim=4),
-        n_axles: ti.i32,
+        xs: ti.types.ndarray(dtype=real, ndim=3),
+        zc: ti.types.ndarray(dtype=vec, ndim=1),
         n_blocks: ti.i32,
         hop: ti.i32,
         n_taps: ti.i32,
-        width: ti.i32,
         n_stations: ti.i32,
         scale: real,
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
-        buf: ti.types.ndarray(dtype=real, ndim=4),
-        partial: ti.types.ndarray(dtype=real, ndim=2),
+        buf: ti.types.ndarray(dtype=vec, ndim=1),
+        partial: ti.types.ndarray(dtype=vec, ndim=2),
     ):
         """Task ``(b, h)``: block ``b``, lane groups ``g ≡ h (mod n_split)``; running peaks of
-        stations ``b·hop + r`` into ``partial[h, ·]`` (``−inf`` on entry)."""
+        stations ``b·hop + r``, per lane, into ``partial[h, ·]`` (``−inf`` on entry). ``xs[c, f, :]``:
+        ``U(x_c)[f]``, sequence ``c = i·n_blocks + b``."""
         n_split = partial.shape[0]
-        n_groups = zc.shape[0] // n_axles
-        for task in range(n_blocks * n_split):
+        n_axles = xs.shape[0] // n_blocks
+        n_groups = zc.shape[0] // (2 * n_fft * n_axles)
+        for it in range(n_blocks * n_split * SPREAD):
+            if it % SPREAD != 0:
+                continue
+            task = it // SPREAD
             b = task // n_split
             h = task % n_split
-            for g in range(h, n_groups, n_split):
+            for gg in range((n_groups - h + n_split - 1) // n_split):
+                g = h + gg * n_split
                 # T[f] = Σ_i U(x_i,b)[f] U(c̄_i,g)[f], stored bit-reversed
                 for f in range(n_fft):
-                    rf = rev[f]
-                    for v in ti.static(range(lanes)):
-                        buf[task, rf, 0, v] = 0.0
-                        buf[task, rf, 1, v] = 0.0
+                    tr = vec(0.0)
+                    tim = vec(0.0)
                     for i in range(n_axles):
-                        c = i * n_blocks + b
-                        xr = xc[c // lanes, f, 0, c % lanes]
-                        xi = xc[c // lanes, f, 1, c % lanes]
-                        for v in ti.static(range(lanes)):
-                            zr = zc[i * n_groups + g, f, 0, v]
-                            zi = zc[i * n_groups + g, f, 1, v]
-                            buf[task, rf, 0, v] += xr * zr - xi * zi
-                            buf[task, rf, 1, v] += xr * zi + xi * zr
+                        xr = xs[i * n_blocks + b, f, 0]
+                        xi = xs[i * n_blocks + b, f, 1]
+                        zr = zc[at(i * n_groups + g, f, 0)]
+                        zi = zc[at(i * n_groups + g, f, 1)]
+                        tr += xr * zr - xi * zi
+                        tim += xr * zi + xi * zr
+                    buf[at(task, rev[f], 0)] = tr
+                    buf[at(task, rev[f], 1)] = tim
                 transform(buf, task, tw)
                 # φ(k, d) = Re, φ(k, d + 1) = −Im of U(T)[(N − n) mod N] / N, n = N0 − 1 + r
                 for r in range(hop):
@@ -197,20 +233,18 @@ def _kernels(dtype_name: str, n_fft: int):
                         n = n_fft - (n_taps - 1 + r)
                         if n == n_fft:
                             n = 0
-                        best = partial[h, k]
-                        for v in ti.static(range(lanes)):
-                            d = 2 * (g * lanes + v)
-                            if d < width:
-                                best = ti.max(best, scale * buf[task, n, 0, v])
-                            if d + 1 < width:
-                                best = ti.max(best, -scale * buf[task, n, 1, v])
-                        partial[h, k] = best
+                        partial[h, k] = ti.max(
+                            partial[h, k],
+                            ti.max(scale * buf[at(task, n, 0)], -scale * buf[at(task, n, 1)]),
+                        )
 
     return filter_spectra, force_spectra, peaks
 
 
-def plan(n_stations: int, width: int, n_taps: int, n_axles: int = 2):
+def plan(n_stations: int, width: int, n_taps: int, n_axles: int, dtype_name: str):
     """``(N, M)`` minimising the estimated work, or ``None`` when direct sums are cheaper."""
+    lanes = LANES[dtype_name]
+    pairs = -(-width // (2 * lanes)) * lanes
     best = None
     for bits in range(4, 17):
         n = 1 << bits
@@ -218,25 +252,30 @@ def plan(n_stations: int, width: int, n_taps: int, n_axles: int = 2):
         if m < 1:
             continue
         blocks = -(-n_stations // m)
-        pairs = -(-width // (2 * LANES)) * LANES
-        cost = blocks * pairs * (5 * n * bits + 8 * n * n_axles) + n_axles * pairs * 5 * n * bits
+        cost = (blocks + n_axles) * pairs * (5 * n * bits + 8 * n * n_axles) + 4 * blocks * m * pairs
         if best is None or cost < best[0]:
             best = (cost, n, m)
     if best is None:
         return None
     direct = 2.0 * n_stations * width * n_taps * n_axles
-    return (best[1], best[2]) if 8 * best[0] < direct else None
+    return (best[1], best[2]) if 4 * best[0] < direct else None
 
 
-def run_peaks(kv, forces, base, s0, width, n_stations, scale, out, n_fft, hop) -> None:
+MAX_BLOCKS = 32  # blocks per launch, which bounds the scratch memory
+
+
+def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, hop) -> None:
     """Peaks of one run into ``out`` `[n_stations]` (``kv``'s dtype).
 
     Parameters
     ----------
     kv : ndarray `[n_rows, n_taps]`, contiguous float32/float64.
-    forces : ndarray `[n_axles, n_steps]` of ``kv``'s dtype.
+    forces : ndarray `[n_axles, n_steps]`, contiguous, of ``kv``'s dtype.
     base : ndarray `[n_axles]`, int
-        ``K_V`` row of each axle at the window start of station 0.
+        ``K_V`` row of each axle at the window start of station 0 (and of every station of
+        the run); window step ``d`` uses row ``base_i − step·d``.
+    step : int
+        ``VΔt/Δξ``.
     s0 : int
         First window step of station 0; station ``k`` covers ``[s0 + k, s0 + k + width)``.
     width, n_stations : int
@@ -246,6 +285,7 @@ def run_peaks(kv, forces, base, s0, width, n_stations, scale, out, n_fft, hop) -
         From :func:`plan`.
     """
     dtype = kv.dtype
+    lanes = LANES[dtype.name]
     n_axles, n_taps = forces.shape[0], kv.shape[1]
     if hop != n_fft - n_taps - width + 2 or hop < 1:
         raise ValueError("hop must be n_fft − n_taps − width + 2 >= 1")
@@ -254,15 +294,25 @@ def run_peaks(kv, forces, base, s0, width, n_stations, scale, out, n_fft, hop) -
     filter_spectra, force_spectra, peaks = _kernels(dtype.name, int(n_fft))
     rev, tw = _tables(int(n_fft))
     tw = tw.astype(dtype)
-    n_groups = -(-width // (2 * LANES))
-    n_blocks = -(-n_stations // hop)
-    zc = np.empty((n_axles * n_groups, n_fft, 2, LANES), dtype=dtype)
-    filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(width), rev, tw, zc)
-    xc = np.empty((-(-n_axles * n_blocks // LANES), n_fft, 2, LANES), dtype=dtype)
-    force_spectra(forces, int(s0 - (n_taps - 1)), int(hop), n_blocks, rev, tw, xc)
-    n_split = max(1, min(n_groups, math.ceil(16 / n_blocks)))
-    buf = np.empty((n_blocks * n_split, n_fft, 2, LANES), dtype=dtype)
-    partial = np.full((n_split, n_stations), -np.inf, dtype=dtype)
-    peaks(xc, zc, n_axles, n_blocks, int(hop), n_taps, int(width), int(n_stations),
-          float(scale) / n_fft, rev, tw, buf, partial)
-    np.max(partial, axis=0, out=out)
+    n_groups = -(-width // (2 * lanes))
+    zc = np.empty((n_axles * n_groups, n_fft, 2, lanes), dtype=dtype)
+    filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(step), int(width), rev, tw,
+                   zc.reshape(-1, lanes))
+    n_blocks_all = -(-n_stations // hop)
+    for b0 in range(0, n_blocks_all, MAX_BLOCKS):
+        n_blocks = min(MAX_BLOCKS, n_blocks_all - b0)
+        k0 = b0 * hop
+        n_st = min(n_stations - k0, n_blocks * hop)
+        xc = np.empty((-(-n_axles * n_blocks // lanes), n_fft, 2, lanes), dtype=dtype)
+        force_spectra(forces, int(s0 + k0 - (n_taps - 1)), int(hop), n_blocks, rev, tw,
+                      xc.reshape(-1, lanes))
+        xs = np.ascontiguousarray(
+            xc.transpose(0, 3, 1, 2).reshape(-1, n_fft, 2)[: n_axles * n_blocks]
+        )
+        # enough tasks for every thread, each owning its own scratch and partial peaks
+        n_split = max(1, min(n_groups, math.ceil(16 / n_blocks)))
+        buf = np.empty((n_blocks * n_split, n_fft, 2, lanes), dtype=dtype)
+        partial = np.full((n_split, n_st, lanes), -np.inf, dtype=dtype)
+        peaks(xs, zc.reshape(-1, lanes), n_blocks, int(hop), n_taps, int(n_st),
+              float(scale) / n_fft, rev, tw, buf.reshape(-1, lanes), partial)
+        np.max(partial, axis=(0, 2), out=out[k0 : k0 + n_st])

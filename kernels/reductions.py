@@ -2,10 +2,11 @@
 
 * :func:`window_peaks` — ``out[k, w] = max_{n ∈ [start[k,w], stop[k,w])} φ(x_k, t_n)``,
   parallel over (station, window); each response is computed and dropped. Stations that
-  share their ``K_V`` rows (on the ``VΔt`` grid, windows moving with the vehicle) go to a
+  share their ``K_V`` rows (on the ``VΔt`` grid, windows moving with the vehicle) go, in
+  long runs, to the FFT convolution of :mod:`kernels.fftconv` and, in tiles, to a
   register-tiled kernel; the others to the general one.
 * :func:`window_power_sum` — ``out[k] = Σ_w max(peak_kw, 0)^b / a`` (Miner's sum of
-  §2.4), parallel over stations, accumulated in float64.
+  §2.4), parallel over stations, accumulated in float64; through the same fast paths.
 
 Operands as in :mod:`kernels.superposition`; no ``ti.init``, no globals.
 """
@@ -16,6 +17,7 @@ import functools
 import numpy as np
 import taichi as ti
 
+from kernels import fftconv
 from kernels.superposition import DTYPES, check_operands, make_response_at
 
 
@@ -85,15 +87,53 @@ def _windows(start, stop, n_stations: int, n_steps: int):
     return start, stop
 
 
+@functools.cache
+def _power_of_peaks_kernel(dtype_name: str):
+    real = DTYPES[np.dtype(dtype_name)]
+
+    @ti.kernel
+    def power_of_peaks(
+        peaks: ti.types.ndarray(dtype=real, ndim=2),
+        exponent: ti.f64,
+        inv_coefficient: ti.f64,
+        out: ti.types.ndarray(dtype=ti.f64, ndim=1),
+    ):
+        for k in range(out.shape[0]):
+            total = ti.cast(0.0, ti.f64)
+            for w in range(peaks.shape[1]):
+                best = peaks[k, w]
+                if best > 0:
+                    total += ti.pow(ti.cast(best, ti.f64), exponent)
+            out[k] = total * inv_coefficient
+
+    return power_of_peaks
+
+
 def window_power_sum(
     kv, forces, u0, step, scale, start, stop, exponent, coefficient, out
 ) -> None:
     """``out[k] = Σ_w max(peak_kw, 0)^exponent / coefficient`` into float64 ``out``
-    `[n_stations]`."""
+    `[n_stations]`.
+
+    Where :func:`window_peaks` has a fast path (stations sharing their ``K_V`` rows), the
+    peaks come from it, `[n_stations, n_windows]`, and are summed by a second kernel (the
+    same arithmetic as the fused one); otherwise one fused kernel does both.
+    """
     kv, forces, u0 = check_operands(kv, forces, u0)
     start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
     if out.dtype != np.float64 or out.shape != (u0.shape[0],) or not out.flags.c_contiguous:
         raise ValueError("out must be C-contiguous float64 [n_stations]")
+    tiles = _tiles(u0, step, start, stop, TILE[kv.dtype.name])
+    fast = (tiles is not None and tiles[0].any()) or bool(
+        _fft_runs(u0, step, start, stop, kv.shape[1], kv.dtype.name)
+    )
+    if fast:
+        peaks = np.empty(start.shape, dtype=kv.dtype)
+        window_peaks(kv, forces, u0, step, scale, start, stop, peaks)
+        _power_of_peaks_kernel(kv.dtype.name)(
+            peaks, float(exponent), 1.0 / float(coefficient), out
+        )
+        return
     _power_kernel(kv.dtype.name)(
         kv, forces, u0, float(step), float(scale), start, stop,
         float(exponent), 1.0 / float(coefficient), out,
@@ -203,17 +243,61 @@ def _tiles(u0, step, start, stop, tile):
     return good, st[:, 0], d[:, 0], width[:, 0], rows[:, 0]
 
 
+def _fft_runs(u0, step, start, stop, n_taps, dtype_name):
+    """Runs that :mod:`kernels.fftconv` does: ``(w, a, e, base, width, plan)`` for stations
+    ``a .. e − 1`` of window column ``w``, one ``VΔt`` apart (``start`` rising by one), with
+    one width and one row per axle at the window start."""
+    n_st, n_win = start.shape
+    if n_st < 2 or step != round(step) or step < 1 or np.any(u0 != np.rint(u0)):
+        return []
+    runs = []
+    for w in range(n_win):
+        s = start[:, w].astype(np.int64)
+        width = stop[:, w].astype(np.int64) - s
+        base = u0 - step * s[:, None]  # [n_st, n_axles], integers
+        same = (np.diff(s) == 1) & (np.diff(width) == 0) & np.all(np.diff(base, axis=0) == 0, axis=1)
+        cuts = np.concatenate([[0], np.nonzero(~same)[0] + 1, [n_st]])
+        for a, e in zip(cuts[:-1], cuts[1:], strict=True):
+            p = fftconv.plan(int(e - a), int(width[a]), n_taps, u0.shape[1], dtype_name)
+            if p is not None:
+                runs.append((w, int(a), int(e), base[a].astype(np.int64), int(width[a]), p))
+    return runs
+
+
 def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
     """Per-window peaks into ``out`` `[n_stations, n_windows]` (``kv``'s dtype).
 
     ``start``, ``stop`` : int `[n_stations, n_windows]`, step ranges ``[start, stop)``.
-    Tiles of stations that share their ``K_V`` rows (stations on the ``VΔt`` grid, windows
-    moving with the vehicle) run the tiled kernel; the others the general one.
+    Stations that share their ``K_V`` rows (on the ``VΔt`` grid, windows moving with the
+    vehicle): long runs of consecutive ones go to the FFT convolution of
+    :mod:`kernels.fftconv`, tiles of them to the tiled kernel; the others to the general one.
     """
     kv, forces, u0 = check_operands(kv, forces, u0)
     start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
     if out.dtype != kv.dtype or out.shape != start.shape or not out.flags.c_contiguous:
         raise ValueError("out must be C-contiguous [n_stations, n_windows] of kv's dtype")
+    done = np.zeros(start.shape, dtype=bool)
+    for w, a, e, base, width, (n_fft, hop) in _fft_runs(
+        u0, step, start, stop, kv.shape[1], kv.dtype.name
+    ):
+        col = np.empty(e - a, dtype=kv.dtype)
+        fftconv.run_peaks(kv, forces, base, int(round(step)), int(start[a, w]), width, e - a,
+                          scale, col, n_fft, hop)
+        out[a:e, w] = col
+        done[a:e, w] = True
+    rest = ~np.all(done, axis=1)
+    if rest.all():
+        _direct_peaks(kv, forces, u0, step, scale, start, stop, out)
+    elif rest.any():
+        k = np.nonzero(rest)[0]
+        sub = np.empty((k.size, start.shape[1]), dtype=kv.dtype)
+        _direct_peaks(kv, forces, np.ascontiguousarray(u0[k]), step, scale,
+                      np.ascontiguousarray(start[k]), np.ascontiguousarray(stop[k]), sub)
+        out[k] = np.where(done[k], out[k], sub)
+
+
+def _direct_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
+    """Direct sums: the tiled kernel for tiles that share rows, the general one elsewhere."""
     tile = TILE[kv.dtype.name]
     tiles = _tiles(u0, step, start, stop, tile)
     rest = np.ones(u0.shape[0], dtype=bool)

@@ -18,13 +18,17 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     On any exception the temporary file is removed and ``target`` is left as it was.
     """
     target = Path(target)
+    if target.is_dir():
+        raise InputError(f"output '{target}' is a directory; allowed: a file path")
     directory = target.parent
     if not directory.is_dir():
         raise InputError(f"output directory '{directory}' does not exist")
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     except OSError as exc:
-        raise InputError(f"output directory '{directory}' is not writable ({exc.strerror})") from None
+        raise InputError(
+            f"output directory '{directory}' is not writable ({exc.strerror})"
+        ) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -32,6 +36,8 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
         with open(tmp_path, "rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp_path, target)
+    except OSError as exc:
+        raise InputError(f"cannot write '{target}' ({exc.strerror or exc})") from None
     finally:
         if tmp_path.exists():
             tmp_path.unlink()

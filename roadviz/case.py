@@ -62,7 +62,11 @@ class Settings:
             if f.name == "backend":
                 continue
             v = getattr(self, f.name)
-            ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if f.name == "settle_s" else v > 0)
+            ok = (
+                isinstance(v, (int, float))
+                and math.isfinite(v)
+                and (v >= 0 if f.name == "settle_s" else v > 0)
+            )
             if not ok:
                 raise InputError(f"setting {f.name} = {v!r}; allowed: a finite number > 0")
         if self.backend not in BACKENDS:
@@ -137,7 +141,9 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def label(self) -> str:
-        return f"{Path(self.profile).name} seed {self.seed} at {self.speed_mps:g} m/s ({self.vehicle})"
+        return (
+            f"{Path(self.profile).name} seed {self.seed} at {self.speed_mps:g} m/s ({self.vehicle})"
+        )
 
 
 def _file_digest(path: Path) -> str:

@@ -51,8 +51,12 @@ def load_damage_constants(path: str | Path | None = None) -> DamageConstants:
     doc = read_toml(path)
     from roadviz.params import check_keys
 
-    check_keys(doc, where=str(path), required=("fatigue_stress", "strain_fatigue", "permanent_deformation"))
-    fs = take(doc["fatigue_stress"], where=f"{path}: fatigue_stress", required=("k1", "n1", "stress_unit"))
+    check_keys(
+        doc, where=str(path), required=("fatigue_stress", "strain_fatigue", "permanent_deformation")
+    )
+    fs = take(
+        doc["fatigue_stress"], where=f"{path}: fatigue_stress", required=("k1", "n1", "stress_unit")
+    )
     sf = take(doc["strain_fatigue"], where=f"{path}: strain_fatigue", required=("k2", "n2"))
     pd = take(
         doc["permanent_deformation"],
@@ -63,8 +67,14 @@ def load_damage_constants(path: str | Path | None = None) -> DamageConstants:
     for name, v in values.items():
         require_positive(name, v, where=str(path))
     return DamageConstants(
-        k1=fs["k1"], n1=fs["n1"], stress_unit_pa=fs["stress_unit"], k2=sf["k2"], n2=sf["n2"],
-        k3=pd["k3"], n3=pd["n3"], effective_modulus_pa=pd["effective_modulus"],
+        k1=fs["k1"],
+        n1=fs["n1"],
+        stress_unit_pa=fs["stress_unit"],
+        k2=sf["k2"],
+        n2=sf["n2"],
+        k3=pd["k3"],
+        n3=pd["n3"],
+        effective_modulus_pa=pd["effective_modulus"],
     )
 
 
@@ -91,7 +101,9 @@ def fatigue_stress_pct(
     wheel_forces_n : ndarray `[n_stations, n_axles]`
     contact_area_m2 : ndarray `[n_axles]`
     """
-    stress = np.clip(np.asarray(wheel_forces_n, float), 0.0, None) / np.asarray(contact_area_m2, float)
+    stress = np.clip(np.asarray(wheel_forces_n, float), 0.0, None) / np.asarray(
+        contact_area_m2, float
+    )
     return 100.0 * np.sum((stress / c.stress_unit_pa) ** c.n1, axis=-1) / c.k1
 
 

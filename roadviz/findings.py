@@ -18,7 +18,9 @@ PCTS = ("p95", "p98", "p99")
 
 def _series(summary, profile, criterion, statistic):
     s = summary.filter(
-        (pl.col("profile") == profile) & (pl.col("criterion") == criterion) & (pl.col("statistic") == statistic)
+        (pl.col("profile") == profile)
+        & (pl.col("criterion") == criterion)
+        & (pl.col("statistic") == statistic)
     ).sort("speed_mps")
     return s["speed_mps"].to_numpy(), s["normalised"].to_numpy(), s["dynamic"].to_numpy()
 
@@ -38,7 +40,9 @@ def _highway_range(summary, criterion):
     return (float(np.min(vals)), float(np.max(vals))) if vals else (float("nan"), float("nan"))
 
 
-def measure(stations: pl.DataFrame, summary: pl.DataFrame, *, step_x_m: float | None = None) -> dict:
+def measure(
+    stations: pl.DataFrame, summary: pl.DataFrame, *, step_x_m: float | None = None
+) -> dict:
     out: dict = {}
     s30 = stations.filter(pl.col("profile") == "paper-1")
     if s30.height:
@@ -48,7 +52,9 @@ def measure(stations: pl.DataFrame, summary: pl.DataFrame, *, step_x_m: float | 
         d = stats.describe(f)
         z, ordered = stats.probability_plot(f)
         out["gaussian"] = {
-            "speed_mps": float(v30), "skewness": d["skewness"], "kurtosis": d["kurtosis"],
+            "speed_mps": float(v30),
+            "skewness": d["skewness"],
+            "kurtosis": d["kurtosis"],
             "probability_plot_r": float(np.corrcoef(z, ordered)[0, 1]),
         }
     v, n99, _ = _series(summary, "paper-1", "aggregate_force", "p99")
@@ -58,7 +64,9 @@ def measure(stations: pl.DataFrame, summary: pl.DataFrame, *, step_x_m: float | 
     out["aggregate_highway_normalised"] = _highway_range(summary, "aggregate_force")
     out["fatigue_stress_highway_normalised"] = _highway_range(summary, "fatigue_stress")
     out["strain_fatigue_highway_normalised"] = _highway_range(summary, "strain_fatigue")
-    out["permanent_deformation_highway_normalised"] = _highway_range(summary, "permanent_deformation")
+    out["permanent_deformation_highway_normalised"] = _highway_range(
+        summary, "permanent_deformation"
+    )
     for crit in ("aggregate_force", "fatigue_stress", "strain_fatigue", "permanent_deformation"):
         peaks = {}
         for p in RANDOM:
@@ -82,7 +90,8 @@ def measure(stations: pl.DataFrame, summary: pl.DataFrame, *, step_x_m: float | 
             .sort("speed_mps")
         )
         out["step_largest_offset_m"] = {
-            float(a): float(b) - step_x_m for a, b in zip(where["speed_mps"], where["x_max"], strict=True)
+            float(a): float(b) - step_x_m
+            for a, b in zip(where["speed_mps"], where["x_max"], strict=True)
         }
     return out
 
@@ -96,46 +105,64 @@ def to_markdown(m: dict) -> str:
     rows = []
     g = m.get("gaussian")
     if g:
-        rows.append((
-            "Aggregate forces are Gaussian (profile 1, 30 m/s, Fig. 7)",
-            f"skewness {g['skewness']:+.3f}, excess kurtosis {g['kurtosis']:+.3f}, "
-            f"probability-plot correlation {g['probability_plot_r']:.4f}",
-        ))
+        rows.append(
+            (
+                "Aggregate forces are Gaussian (profile 1, 30 m/s, Fig. 7)",
+                f"skewness {g['skewness']:+.3f}, excess kurtosis {g['kurtosis']:+.3f}, "
+                f"probability-plot correlation {g['probability_plot_r']:.4f}",
+            )
+        )
     if "aggregate_p99_local_maxima_mps" in m:
-        rows.append((
-            "Small peaks of the upper percentiles near 9 and 27 m/s (Fig. 8)",
-            "local maxima of the 99th percentile (profile 1) at "
-            + ", ".join(f"{x:g}" for x in m["aggregate_p99_local_maxima_mps"]) + " m/s",
-        ))
-    rows.append((
-        "Aggregate forces up to ~1.5 × gross weight at highway speeds (Fig. 9)",
-        f"95th–99th percentiles, profiles 1–2, 20–30 m/s: {_fmt_range(m['aggregate_highway_normalised'])} × gross weight; "
-        f"step, largest: {m['aggregate_force_max_normalised'].get('step-12mm', float('nan')):.2f}",
-    ))
-    rows.append((
-        "Fatigue-weighted stress damage 2–7 × non-dynamic at highway speeds (Fig. 12)",
-        f"{_fmt_range(m['fatigue_stress_highway_normalised'])} (95th–99th percentiles, profiles 1–2, 20–30 m/s)",
-    ))
+        rows.append(
+            (
+                "Small peaks of the upper percentiles near 9 and 27 m/s (Fig. 8)",
+                "local maxima of the 99th percentile (profile 1) at "
+                + ", ".join(f"{x:g}" for x in m["aggregate_p99_local_maxima_mps"])
+                + " m/s",
+            )
+        )
+    rows.append(
+        (
+            "Aggregate forces up to ~1.5 × gross weight at highway speeds (Fig. 9)",
+            f"95th–99th percentiles, profiles 1–2, 20–30 m/s: {_fmt_range(m['aggregate_highway_normalised'])} × gross weight; "
+            f"step, largest: {m['aggregate_force_max_normalised'].get('step-12mm', float('nan')):.2f}",
+        )
+    )
+    rows.append(
+        (
+            "Fatigue-weighted stress damage 2–7 × non-dynamic at highway speeds (Fig. 12)",
+            f"{_fmt_range(m['fatigue_stress_highway_normalised'])} (95th–99th percentiles, profiles 1–2, 20–30 m/s)",
+        )
+    )
     sp = m["strain_fatigue_speed_of_largest_p95"]
-    rows.append((
-        "Strain fatigue falls above ~25 m/s on random profiles, not on the step (Fig. 15)",
-        f"{_fmt_range(m['strain_fatigue_highway_normalised'])} at 20–30 m/s; largest 95th percentile at "
-        + ", ".join(f"{k}: {v:g} m/s" for k, v in sp.items()),
-    ))
-    rows.append((
-        "Permanent deformation up to ~1.6 × non-dynamic (Fig. 18)",
-        f"{_fmt_range(m['permanent_deformation_highway_normalised'])} at 20–30 m/s; largest "
-        + ", ".join(f"{k}: {v:.2f}" for k, v in m["permanent_deformation_max_normalised"].items()),
-    ))
+    rows.append(
+        (
+            "Strain fatigue falls above ~25 m/s on random profiles, not on the step (Fig. 15)",
+            f"{_fmt_range(m['strain_fatigue_highway_normalised'])} at 20–30 m/s; largest 95th percentile at "
+            + ", ".join(f"{k}: {v:g} m/s" for k, v in sp.items()),
+        )
+    )
+    rows.append(
+        (
+            "Permanent deformation up to ~1.6 × non-dynamic (Fig. 18)",
+            f"{_fmt_range(m['permanent_deformation_highway_normalised'])} at 20–30 m/s; largest "
+            + ", ".join(
+                f"{k}: {v:.2f}" for k, v in m["permanent_deformation_max_normalised"].items()
+            ),
+        )
+    )
     if "step_largest_offset_m" in m:
         off = m["step_largest_offset_m"]
         slow = [d for v, d in off.items() if v < 22.5]
         fast = [d for v, d in off.items() if v >= 22.5]
-        rows.append((
-            "On the step the largest aggregate force lies ~1.5 m beyond it below 22.5 m/s, at it above (Fig. 10)",
-            f"median offset below 22.5 m/s: {np.median(slow):+.2f} m; at and above: {np.median(fast):+.2f} m"
-            if slow and fast else "n/a",
-        ))
+        rows.append(
+            (
+                "On the step the largest aggregate force lies ~1.5 m beyond it below 22.5 m/s, at it above (Fig. 10)",
+                f"median offset below 22.5 m/s: {np.median(slow):+.2f} m; at and above: {np.median(fast):+.2f} m"
+                if slow and fast
+                else "n/a",
+            )
+        )
     lines = ["| Paper (§5, DESIGN §7) | roadviz, measured |", "| --- | --- |"]
     lines += [f"| {a} | {b} |" for a, b in rows]
     return "\n".join(lines) + "\n"

@@ -12,8 +12,14 @@ round(0.25/dx)`` samples), ``s_i = (y[i+k] - y[i]) / (k dx)``, held constant ove
 ``dt = dx / V``; the state (slopes ``dzs/dx``, their time derivatives, ``dzu/dx`` and its
 derivative) advances by the exact state-transition matrices ``S = e^{A dt}`` and
 ``P = A⁻¹ (S - I) B``; the rectified slope ``|z1 - z3|`` averaged over the profile is the
-IRI (m/m, reported in m/km). The state starts at ``z1 = z3 = (y(11 m) - y(0)) / 11 m``,
-``z2 = z4 = 0`` (E1926's 11 m initialisation).
+IRI (m/m, reported in m/km). The state starts at ``z1 = z3 = (y[i11] - y[0]) / 11 m``
+with ``i11 = round(11 m / dx)``, ``z2 = z4 = 0`` (E1926's 11 m initialisation, as in its
+listing: the nearest sample to 11 m, divided by exactly 11 m).
+
+The spacing must be at most :data:`MAX_DX_M` (0.305 m): E1926 (and the E950 profiler
+classes it relies on) computes IRI from profiles sampled at 300 mm or finer; 0.305 m also
+admits the 1 ft (0.3048 m) spacing of US profilers. Coarser profiles are refused with an
+:class:`~roadviz.errors.InputError` rather than given an IRI the standard does not define.
 
 For speed the recursion is diagonalised: with ``S = V Λ V⁻¹`` each mode is a first-order
 recursion ``w[i+1] = λ w[i] + g s[i]`` run by :func:`scipy.signal.lfilter` (four complex
@@ -44,6 +50,8 @@ SPEED_MPS = 80.0 / 3.6
 BASE_LENGTH_M = 0.25
 #: Length over which the initial slope is taken (m).
 INIT_LENGTH_M = 11.0
+#: Coarsest sample spacing accepted (m): E1926's 300 mm, with room for 1 ft (0.3048 m).
+MAX_DX_M = 0.305
 
 
 def golden_car() -> tuple[np.ndarray, np.ndarray]:
@@ -78,21 +86,33 @@ def _smoothing_samples(dx_m: float) -> int:
     return max(1, int(round(BASE_LENGTH_M / dx_m)))
 
 
+def _name(profile: Profile) -> str:
+    pv = profile.provenance
+    return pv.source if pv.kind == "measured" and pv.source else f"profile {pv.spec or pv.kind}"
+
+
 def _inputs(profile: Profile) -> tuple[np.ndarray, np.ndarray, int]:
     """Smoothed slopes `[n - k]`, initial state `[4]`, and ``k``."""
     dx = profile.dx_m
     n = profile.n
+    name = _name(profile)
+    if dx > MAX_DX_M:
+        read = profile.provenance.get("spacing_read_m")
+        how = f" (resampled from spacings {read[0]:g} to {read[1]:g} m)" if read else ""
+        raise InputError(
+            f"{name}: sample spacing {dx:g} m{how} is too coarse for IRI; ASTM E1926 needs "
+            f"a spacing in (0, {MAX_DX_M:g}] m"
+        )
     i11 = int(round(INIT_LENGTH_M / dx))
     if i11 > n - 1 or profile.length_m < INIT_LENGTH_M - 1e-9 * dx:
         raise InputError(
-            f"profile {profile.provenance.spec or profile.provenance.kind}: {profile.length_m:g} m "
-            f"({n} points at {dx:g} m) is too short for IRI; ASTM E1926 needs at least "
-            f"{INIT_LENGTH_M:g} m for its initialisation"
+            f"{name}: {profile.length_m:g} m ({n} points at {dx:g} m) is too short for IRI; "
+            f"ASTM E1926 needs at least {INIT_LENGTH_M:g} m for its initialisation"
         )
     k = _smoothing_samples(dx)
     y = profile.z_m - profile.z_m[0]
     slopes = (y[k:] - y[:-k]) / (k * dx)
-    s0 = (y[i11] - y[0]) / (i11 * dx)
+    s0 = (y[i11] - y[0]) / INIT_LENGTH_M  # E1926: Z1 = (Y(I11) - Y(1)) / 11
     return slopes, np.array([s0, 0.0, s0, 0.0]), k
 
 
@@ -141,14 +161,19 @@ def iri(profile: Profile) -> float:
 
 def segment_edges_m(profile: Profile, segment_m: float) -> np.ndarray:
     """Edges `[n_segments + 1]` (m) of consecutive segments from ``x0_m``; the last segment
-    ends at the end of the profile and may be shorter than ``segment_m``."""
+    ends at the end of the profile and may be shorter than ``segment_m`` (a ``segment_m`` at
+    least the profile's length gives one segment, the whole profile). An edge within
+    ``1e-6 dx`` of the end is taken as the end."""
     L = require_positive("segment_m", segment_m, where="IRI segments")
     if L < profile.dx_m:
         raise InputError(f"IRI segment_m = {L:g} is shorter than the spacing {profile.dx_m:g} m")
-    n_full = int(math.floor(profile.length_m / L + 1e-9))
-    edges = profile.x0_m + L * np.arange(n_full + 1)
-    if profile.x_end_m - edges[-1] > 1e-9 * L:
-        edges = np.append(edges, profile.x_end_m)
+    tol = 1e-6 * profile.dx_m  # an edge this close to the end is the end
+    n_full = int(math.floor((profile.length_m + tol) / L))
+    edges = profile.x0_m + L * np.arange(n_full + 1, dtype=np.float64)
+    if profile.x_end_m - edges[-1] > tol:
+        edges = np.append(edges, profile.x_end_m)  # shorter last segment (or the only one)
+    else:
+        edges[-1] = profile.x_end_m
     return edges
 
 

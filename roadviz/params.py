@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from roadviz.errors import InputError
 
@@ -72,7 +73,9 @@ def value_of(entry: Any, *, where: str) -> float:
     check_keys(entry, where=where, required=("value", "source"), optional=("unit",))
     source = entry["source"]
     if not isinstance(source, str) or not source.strip():
-        raise InputError(f"{where}: 'source' must be a non-empty string saying where the value came from")
+        raise InputError(
+            f"{where}: 'source' must be a non-empty string saying where the value came from"
+        )
     v = entry["value"]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise InputError(f"{where}: value {v!r} is not a number")
@@ -93,10 +96,14 @@ def take(
     required = tuple(required)
     optional = tuple(optional)
     check_keys(table, where=where, required=required, optional=optional)
-    return {k: value_of(table[k], where=f"{where}: {k}") for k in (*required, *optional) if k in table}
+    return {
+        k: value_of(table[k], where=f"{where}: {k}") for k in (*required, *optional) if k in table
+    }
 
 
-def require_positive(name: str, value: float, *, where: str = "", allow_zero: bool = False) -> float:
+def require_positive(
+    name: str, value: float, *, where: str = "", allow_zero: bool = False
+) -> float:
     """Check ``value`` is finite and > 0 (or >= 0); return it as float."""
     prefix = f"{where}: " if where else ""
     try:

@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 import polars as pl
 
-from roadviz import damage, stats, tables
+from roadviz import damage, tables
 from roadviz.case import Case
 from roadviz.errors import InputError
 
@@ -101,13 +101,15 @@ class Influence:
 
 @lru_cache(maxsize=32)
 def influence(beam, contact_length_m: float) -> Influence:
-    lam = (beam.foundation_stiffness / (4.0 * beam.flexural_rigidity)) ** 0.25
+    lam = beam.lam
     xi = np.linspace(0.0, 4.0 * math.pi / lam, 4001)
     strain = np.real(beam.receptance("strain", xi, 0.0, contact_length_m=contact_length_m))
     stress = np.real(beam.receptance("subgrade_stress", xi, 0.0, contact_length_m=contact_length_m))
     neg = np.nonzero(strain < 0)[0]
     zero = float(xi[neg[0]]) if neg.size else float(xi[-1])
-    big = (np.abs(strain) > 1e-3 * np.abs(strain).max()) | (np.abs(stress) > 1e-3 * np.abs(stress).max())
+    big = (np.abs(strain) > 1e-3 * np.abs(strain).max()) | (
+        np.abs(stress) > 1e-3 * np.abs(stress).max()
+    )
     reach = float(xi[np.nonzero(big)[0][-1]])
     return Influence(zero_m=zero, reach_m=max(reach, 1.5 * zero))
 
@@ -185,7 +187,9 @@ def _nondynamic_peaks(beam, quantity, static_n, offsets_m, windows_m, wheel_of_w
 # The case.
 
 
-def station_grid(case: Case, sim, offsets_m, infl: Influence, kind: str) -> tuple[np.ndarray, float]:
+def station_grid(
+    case: Case, sim, offsets_m, infl: Influence, kind: str
+) -> tuple[np.ndarray, float]:
     """Stations of the steady region and their spacing (§2.5, §5)."""
     s = case.settings
     v = case.speed_mps
@@ -212,7 +216,9 @@ def simulate_cases(cases: list[Case]) -> dict[Case, object]:
 
     groups: dict[tuple, list[Case]] = defaultdict(list)
     for c in cases:
-        groups[(c.profile, c.length_m, c.dx_m, c.seed, c.vehicle, c.settings.vehicle_dt_s)].append(c)
+        groups[(c.profile, c.length_m, c.dx_m, c.seed, c.vehicle, c.settings.vehicle_dt_s)].append(
+            c
+        )
     out = {}
     for (spec, length, dx, seed, _veh, dt), group in groups.items():
         profile = load_profile(spec, length, dx, seed)
@@ -283,16 +289,26 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
         empty = (win_m[:, 1] <= win_m[:, 0])[None, :] | (stop <= start)
         stop = np.where(empty, start + 1, stop)
         p = window_peaks(
-            beam, quantity=quantity, speed=v, forces=forces_r, axle_offsets=pos0, dt=dt_r,
-            stations=stations, window_start=start, window_stop=stop,
-            backend=case.settings.backend, contact_length_m=contact,
+            beam,
+            quantity=quantity,
+            speed=v,
+            forces=forces_r,
+            axle_offsets=pos0,
+            dt=dt_r,
+            stations=stations,
+            window_start=start,
+            window_stop=stop,
+            backend=case.settings.backend,
+            contact_length_m=contact,
         )
         peaks[quantity] = np.where(empty, 0.0, p)
     timings["response"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     nd_strain = _nondynamic_peaks(beam, "strain", static_n, offsets, sw_m, sw_wheel, contact)
-    nd_stress = _nondynamic_peaks(beam, "subgrade_stress", static_n, offsets, pw_m, pw_wheel, contact)
+    nd_stress = _nondynamic_peaks(
+        beam, "subgrade_stress", static_n, offsets, pw_m, pw_wheel, contact
+    )
     n = stations.size
     ones = np.ones(n)
     crit = {
@@ -312,8 +328,12 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
     }
     ident = tables.case_identity(case, kind=kind, profile=profile)
     station_frame = tables.stations_frame(
-        ident, stations=stations, dynamic=crit, nondynamic=nd,
-        peak_strain=peaks["strain"].max(axis=1), peak_stress_pa=peaks["subgrade_stress"].max(axis=1),
+        ident,
+        stations=stations,
+        dynamic=crit,
+        nondynamic=nd,
+        peak_strain=peaks["strain"].max(axis=1),
+        peak_stress_pa=peaks["subgrade_stress"].max(axis=1),
     )
     summary = tables.summary_frame(ident, station_frame)
     steady_t = sim.t_s >= (0.0 if kind in ("flat", "step") else case.settings.settle_s)

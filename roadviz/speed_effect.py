@@ -13,10 +13,16 @@ import polars as pl
 from roadviz.pavement import moving_load_steady_state
 
 #: Quantity → column of its peak (SI units in the name).
-QUANTITIES = {"deflection": "peak_deflection_m", "strain": "peak_strain", "subgrade_stress": "peak_subgrade_stress_pa"}
+QUANTITIES = {
+    "deflection": "peak_deflection_m",
+    "strain": "peak_strain",
+    "subgrade_stress": "peak_subgrade_stress_pa",
+}
 
 
-def moving_load_table(beam, speeds_mps, *, load_n: float = 4.0e4, contact_length_m: float | None = 0.2) -> pl.DataFrame:
+def moving_load_table(
+    beam, speeds_mps, *, load_n: float = 4.0e4, contact_length_m: float | None = 0.2
+) -> pl.DataFrame:
     """Peak deflection, bottom-fibre strain and subgrade stress under a moving load.
 
     Returns a frame with ``speed_mps`` and, per quantity, its peak (columns of
@@ -26,9 +32,16 @@ def moving_load_table(beam, speeds_mps, *, load_n: float = 4.0e4, contact_length
     xi = np.linspace(-10.0 / beam.lam, 10.0 / beam.lam, 4001)
     rows = {"speed_mps": np.asarray(speeds_mps, float)}
     for q, column in QUANTITIES.items():
-        static = load_n * moving_load_steady_state(beam, q, 0.0, xi, contact_length_m=contact_length_m).max()
+        static = (
+            load_n
+            * moving_load_steady_state(beam, q, 0.0, xi, contact_length_m=contact_length_m).max()
+        )
         peaks = np.array(
-            [load_n * moving_load_steady_state(beam, q, v, xi, contact_length_m=contact_length_m).max() for v in rows["speed_mps"]]
+            [
+                load_n
+                * moving_load_steady_state(beam, q, v, xi, contact_length_m=contact_length_m).max()
+                for v in rows["speed_mps"]
+            ]
         )
         rows[column] = peaks
         rows[f"peak_{q}_over_static"] = peaks / static

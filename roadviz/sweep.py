@@ -60,7 +60,11 @@ class Progress:
 
     def update(self, done: int, failed: int) -> None:
         finished = done + failed
-        if not self.tty and finished != self.total and finished * 10 // max(self.total, 1) == self._last:
+        if (
+            not self.tty
+            and finished != self.total
+            and finished * 10 // max(self.total, 1) == self._last
+        ):
             return
         self._last = finished * 10 // max(self.total, 1)
         width = 30
@@ -85,7 +89,9 @@ def prepare_out(out: str | Path) -> Path:
         try:
             out.mkdir()
         except OSError as exc:
-            raise InputError(f"output directory '{out}' cannot be created ({exc.strerror})") from None
+            raise InputError(
+                f"output directory '{out}' cannot be created ({exc.strerror})"
+            ) from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise InputError(f"output directory '{out}' is not writable")
     return out
@@ -188,7 +194,10 @@ def run_sweep(
             if isinstance(result, Exception):
                 report.failed.append((case, result))
                 if progress:
-                    print(f"roadviz: case failed: {case.label()} [{case.key()}]: {result}", file=sys.stderr)
+                    print(
+                        f"roadviz: case failed: {case.label()} [{case.key()}]: {result}",
+                        file=sys.stderr,
+                    )
             else:
                 t0 = time.perf_counter()
                 _write_case(out, result)

@@ -44,7 +44,10 @@ STATIONS_SCHEMA = {
     "station": pl.Int64,
     "x_m": pl.Float64,
     **{col: pl.Float64 for col, _ in CRITERIA.values()},
-    **{f"{col.rsplit('_', 1)[0]}_nondynamic_{col.rsplit('_', 1)[1]}": pl.Float64 for col, _ in CRITERIA.values()},
+    **{
+        f"{col.rsplit('_', 1)[0]}_nondynamic_{col.rsplit('_', 1)[1]}": pl.Float64
+        for col, _ in CRITERIA.values()
+    },
     "peak_strain": pl.Float64,
     "peak_subgrade_stress_pa": pl.Float64,
 }
@@ -100,7 +103,9 @@ def _with_identity(ident: dict, frame: pl.DataFrame) -> pl.DataFrame:
     )
 
 
-def stations_frame(ident, *, stations, dynamic, nondynamic, peak_strain, peak_stress_pa) -> pl.DataFrame:
+def stations_frame(
+    ident, *, stations, dynamic, nondynamic, peak_strain, peak_stress_pa
+) -> pl.DataFrame:
     cols = {"station": np.arange(stations.size, dtype=np.int64), "x_m": stations}
     for col, _ in CRITERIA.values():
         cols[col] = dynamic[col]
@@ -127,10 +132,26 @@ def summary_frame(ident, station_frame: pl.DataFrame) -> pl.DataFrame:
             else:
                 norm = d / n if n else None
             rows.append(
-                {"criterion": name, "statistic": stat, "dynamic": d, "nondynamic": n,
-                 "normalised": norm, "n_stations": station_frame.height}
+                {
+                    "criterion": name,
+                    "statistic": stat,
+                    "dynamic": d,
+                    "nondynamic": n,
+                    "normalised": norm,
+                    "n_stations": station_frame.height,
+                }
             )
-    frame = _with_identity(ident, pl.DataFrame(rows, schema_overrides={"nondynamic": pl.Float64, "normalised": pl.Float64, "dynamic": pl.Float64}))
+    frame = _with_identity(
+        ident,
+        pl.DataFrame(
+            rows,
+            schema_overrides={
+                "nondynamic": pl.Float64,
+                "normalised": pl.Float64,
+                "dynamic": pl.Float64,
+            },
+        ),
+    )
     return frame.select([pl.col(k).cast(t) for k, t in SUMMARY_SCHEMA.items()])
 
 

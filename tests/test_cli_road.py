@@ -69,16 +69,62 @@ def test_iri_text_and_json(capsys):
         (["iri", "{tmp}/nan.csv"], "line 3"),
         (["iri", "{tmp}/missing.csv"], "no such file"),
         (["iri", MEASURED, "--segment-m", "0"], "segment_m"),
+        (["iri", "{tmp}/coarse.csv"], "coarse.csv: sample spacing 10 m"),
+        (["iri", "{tmp}"], "is a directory"),
+        (["iri", "{tmp}/two.erd", "--channel", "2"], "two.erd: channel 2 does not exist"),
+        (["iri", MEASURED, "--channel", "1"], "channel 1 does not exist"),
+        (["profile", "{tmp}", "--out", "{tmp}/x.csv"], "is a directory"),
+        (["profile", MEASURED, "--length-m", "-3", "--out", "{tmp}/x.csv"], "length_m"),
+        (["profile", MEASURED, "--length-m", "nan", "--out", "{tmp}/x.csv"], "--length-m"),
+        (["profile", "{tmp}/two.erd", "--channel", "-1", "--out", "{tmp}/x.csv"], "has 2"),
+        (["profile", "flat", "--channel", "1", "--out", "{tmp}/x.csv"], "channel"),
     ],
 )
 def test_errors_are_one_line_on_stderr(tmp_path, capsys, argv, match):
-    (tmp_path / "short.csv").write_text("x_m,z_m\n" + "".join(f"{i * 0.5},0\n" for i in range(10)))
+    (tmp_path / "short.csv").write_text("x_m,z_m\n" + "".join(f"{i * 0.25},0\n" for i in range(40)))
     (tmp_path / "nan.csv").write_text("0,0\n1,0\n2,nan\n")
+    (tmp_path / "coarse.csv").write_text("0,0\n1e-12,1\n20,1\n")
+    _two_channel_erd(tmp_path / "two.erd")
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("roadviz: error: ") and match in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def _two_channel_erd(path):
+    """200 records at 0.1 m: channel 0 'Left' flat, channel 1 'Right' a 1 mm sinusoid."""
+    x = 0.1 * np.arange(200)
+    right = np.sin(2 * np.pi * x / 2.0)
+    rows = "".join(f"{0.0:.1f} {r:.17g}\n" for r in right)
+    path.write_text(
+        "ERDFILEV2.00\n      2,    200,     -1,      1,      5,       0.1000,     -1,\n"
+        "SHORTNAMLeft    Right\nUNITSNAMmm      mm\nXUNITS  m\nEND\n" + rows
+    )
+
+
+def test_iri_and_profile_pick_an_erd_channel(tmp_path, capsys):
+    f = tmp_path / "two.erd"
+    _two_channel_erd(f)
+    assert main(["iri", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("IRI 0.000 m/km") and "channel 0 'Left' of 2" in out
+    assert main(["iri", str(f), "--channel", "1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["channel"] == 1 and doc["channel_name"] == "Right" and doc["iri_m_per_km"] > 0.1
+    assert main(["iri", MEASURED, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["channel"] == 0
+    out_csv = tmp_path / "right.csv"
+    assert main(["profile", str(f), "--channel", "1", "--out", str(out_csv)]) == 0
+    assert "channel 1 'Right' of 2" in capsys.readouterr().out
+    assert read_profile(out_csv).z_m.max() == pytest.approx(1e-3, rel=1e-3)
+
+
+def test_iri_segment_longer_than_the_profile(capsys):
+    assert main(["iri", MEASURED, "--segment-m", "1e12", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [(s["start_m"], s["stop_m"]) for s in doc["segments"]] == [(478.0, 1022.0)]
+    assert doc["segments"][0]["iri_m_per_km"] == pytest.approx(doc["iri_m_per_km"], rel=1e-12)
 
 
 @pytest.mark.parametrize("cmd", ["profile", "iri"])

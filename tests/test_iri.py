@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.signal
 
 from roadviz.errors import InputError
@@ -54,7 +55,7 @@ def _lsim_iri(profile):
     ys = np.convolve(y, np.ones(k) / k, mode="valid")
     t = np.arange(ys.size) * dx / SPEED_MPS
     i11 = round(11.0 / dx)
-    v0 = SPEED_MPS * (y[i11] - y[0]) / (i11 * dx)
+    v0 = SPEED_MPS * (y[i11] - y[0]) / 11.0  # E1926: initial slope over 11 m
     A = np.array(
         [[0, 1, 0, 0], [-K2, -C, K2, C], [0, 0, 0, 1], [K2 / MU, C / MU, -(K1 + K2) / MU, -C / MU]]
     )
@@ -66,20 +67,44 @@ def _lsim_iri(profile):
     return float(np.mean(np.abs(out[1:])) / SPEED_MPS * 1e3)
 
 
+def _golden_car_discrete(dx):
+    """Zero-order-hold matrices ``S = e^{A dt}``, ``P = int_0^dt e^{A s} ds B`` of the golden
+    car, built here from its own continuous A, B: the top row of ``expm`` of the augmented
+    matrix ``[[A, B], [0, 0]] dt`` is ``[S, P]``."""
+    A = np.array(
+        [[0, 1, 0, 0], [-K2, -C, K2, C], [0, 0, 0, 1], [K2 / MU, C / MU, -(K1 + K2) / MU, -C / MU]],
+        dtype=float,
+    )
+    B = np.array([0.0, 0.0, 0.0, K1 / MU])
+    M = np.zeros((5, 5))
+    M[:4, :4], M[:4, 4] = A, B
+    E = scipy.linalg.expm(M * dx / (80.0 / 3.6))
+    return E[:4, :4].tolist(), E[:4, 4].tolist()
+
+
 def _sayers_loop_iri(profile):
-    """The E1926 listing as written: a Python loop over the state-transition recursion."""
-    S, P = transition(profile.dx_m)
+    """The E1926 listing as written: a plain Python loop over the state-transition
+    recursion, with matrices built in this test (not the implementation's)."""
     dx = profile.dx_m
+    S, P = _golden_car_discrete(dx)
     k = max(1, round(0.25 / dx))
-    y = profile.z_m
+    y = [float(v) for v in profile.z_m]
     i11 = round(11.0 / dx)
-    s0 = (y[i11] - y[0]) / (i11 * dx)
-    z = np.array([s0, 0.0, s0, 0.0])
+    s0 = (y[i11] - y[0]) / 11.0
+    z = [s0, 0.0, s0, 0.0]
     acc = 0.0
-    for i in range(profile.n - k):
-        z = S @ z + P * ((y[i + k] - y[i]) / (k * dx))
+    for i in range(len(y) - k):
+        u = (y[i + k] - y[i]) / (k * dx)
+        z = [sum(S[r][c] * z[c] for c in range(4)) + P[r] * u for r in range(4)]
         acc += abs(z[0] - z[2])
-    return acc / (profile.n - k) * 1e3
+    return acc / (len(y) - k) * 1e3
+
+
+def test_augmented_matrices_match_the_closed_form():
+    S, P = _golden_car_discrete(0.25)
+    S_impl, P_impl = transition(0.25)
+    assert np.allclose(S, S_impl, rtol=1e-12, atol=1e-14)
+    assert np.allclose(P, P_impl, rtol=1e-10, atol=1e-14)
 
 
 @pytest.fixture(scope="module")
@@ -139,3 +164,44 @@ def test_iri_of_a_random_road_is_the_gaussian_closed_form():
     expected = np.sqrt(2 / np.pi) * sigma / SPEED_MPS * 1e3
     p = from_spec("iso:A", length_m=20_000.0, dx_m=0.05, seed=1)
     assert iri(p) == pytest.approx(expected, rel=0.03)
+
+
+def test_segment_longer_than_the_profile_is_one_segment(measured):
+    for L in (544.0, 1e12):
+        edges = segment_edges_m(measured, L)
+        assert edges.tolist() == [478.0, 1022.0]
+        assert iri_segments(measured, L) == pytest.approx([iri(measured)], rel=1e-12)
+    # an edge a hair before the end is the end, not an empty last segment
+    assert segment_edges_m(measured, 544.0 - 1e-9).tolist() == [478.0, 1022.0]
+
+
+def test_coarse_spacing_is_refused_with_the_allowed_range():
+    from roadviz.iri import MAX_DX_M
+
+    assert MAX_DX_M == 0.305
+    iri(flat(length_m=30.0, dx_m=0.3048))  # 1 ft spacing is accepted
+    p = Profile(np.zeros(40), 0.5, provenance={"kind": "measured", "source": "road.csv"})
+    with pytest.raises(InputError, match=r"road.csv: sample spacing 0.5 m .*\(0, 0.305\] m"):
+        iri(p)
+    with pytest.raises(InputError, match="sample spacing 25 m"):  # once divided by zero
+        iri(flat(length_m=100.0, dx_m=25.0))
+
+
+def test_initial_slope_is_taken_over_exactly_eleven_metres():
+    # dx = 0.3 m: the 11 m sample is i11 = 37 (11.1 m); E1926 divides by 11 m regardless
+    from roadviz.iri import _inputs
+
+    p = Profile(0.01 * np.arange(100) * 0.3, 0.3)
+    _, z0, _ = _inputs(p)
+    assert z0[0] == z0[2] == pytest.approx(0.01 * 37 * 0.3 / 11.0, rel=1e-14)
+
+
+@pytest.mark.parametrize("spec, measured_iri", [("paper-1", 4.27), ("paper-2", 2.13)])
+def test_paper_profiles_iri_is_the_one_recorded_in_their_notes(spec, measured_iri):
+    import tomllib
+
+    doc = tomllib.loads(dataset("roads", f"{spec}.toml").read_text(encoding="utf-8"))
+    assert f"Measured IRI {measured_iri:.2f} m/km" in doc["road"]["note"]
+    assert "per rad/m" in doc["road"]["note"] and "two-sided" in doc["road"]["note"]
+    v = np.mean([iri(from_spec(spec, length_m=2000.0, dx_m=0.05, seed=s)) for s in range(2)])
+    assert v == pytest.approx(measured_iri, rel=0.03)

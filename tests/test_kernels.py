@@ -134,3 +134,89 @@ def test_tiled_window_peaks_match_reference(ti, dtype, tol, delta):
     tiles = reductions._tiles(np.rint((stations[:, None] - [0.0, -1.4]) / (speed * DT)), 1.0,
                               start, stop, reductions.TILE[np.dtype(dtype).name])
     assert list(tiles[0]) == [False, True]
+
+
+def _aligned_run(n_st, width, speed=20.0, seed=6, lead=(-30,)):
+    """Stations one VΔt apart, windows moving with the vehicle: K_V rows shared."""
+    stations = 2.0 + np.arange(n_st) * speed * DT
+    arrive = np.rint(stations / (speed * DT)).astype(int)
+    start = arrive[:, None] + np.array(lead)[None, :]
+    stop = start + width
+    forces = _forces(seed, n_steps=int(stop.max()) + 5)
+    return dict(quantity="strain", speed=speed, forces=forces, axle_offsets=[0.0, -1.4], dt=DT,
+                stations=stations, window_start=start, window_stop=stop, contact_length_m=0.2)
+
+
+def _conv_reference(case):
+    """Independent float64 peaks of an aligned run: per window step, a np.convolve per axle."""
+    from roadviz.response import _setup
+
+    f64 = np.dtype(np.float64)
+    kv, f, u0, step = _setup(BEAM, case["quantity"], case["speed"], DT, case["forces"],
+                             np.asarray(case["axle_offsets"]), case["stations"],
+                             case["contact_length_m"], f64, None)
+    start, stop = case["window_start"], case["window_stop"]
+    n_st, n_taps = len(case["stations"]), kv.shape[1]
+    out = np.empty(start.shape)
+    for w in range(start.shape[1]):
+        s0, width = int(start[0, w]), int(stop[0, w] - start[0, w])
+        best = np.full(n_st, -np.inf)
+        for d in range(width):
+            phi = np.zeros(n_st)
+            for i in range(f.shape[0]):
+                g = int(u0[0, i] - step * (s0 + d))
+                if 0 <= g < kv.shape[0] - 1:
+                    idx = s0 + d + np.arange(-(n_taps - 1), n_st)
+                    p = f[i, np.maximum(idx, 0)]
+                    phi += np.convolve(p, kv[g], mode="valid")
+            best = np.maximum(best, DT * phi)
+        out[:, w] = best
+    return out
+
+
+@pytest.mark.parametrize("dtype, tol, n_st", [(np.float64, 1e-10, 600), (np.float64, 1e-10, 2000),
+                                               (np.float32, 1e-5, 600)])
+def test_fft_window_peaks_match_direct_sums(ti, dtype, tol, n_st):
+    """Long aligned runs take the FFT convolution (transform lengths 2^9 and 2^10: the odd
+    and even radix-4 paths), with K_V rows 2 apart per step (V Δt = 2 Δξ)."""
+    from kernels import reductions
+    from roadviz.response import _setup, window_peaks
+
+    case = _aligned_run(n_st, 45, lead=(-30, 5))
+    kv, _, u0, step = _setup(BEAM, "strain", 20.0, DT, case["forces"], np.array([0.0, -1.4]),
+                             case["stations"], 0.2, np.dtype(dtype), None)
+    runs = reductions._fft_runs(u0, step, case["window_start"].astype(np.int32),
+                                case["window_stop"].astype(np.int32), kv.shape[1],
+                                np.dtype(dtype).name)
+    assert step == 2.0 and [(r[0], r[1], r[2]) for r in runs] == [(0, 0, n_st), (1, 0, n_st)]
+    ref = _conv_reference(case)
+    got = window_peaks(BEAM, **case, backend="taichi", dtype=dtype)
+    assert got.dtype == dtype
+    assert np.abs(got - ref).max() <= tol * np.abs(ref).max()
+    again = window_peaks(BEAM, **case, backend="taichi", dtype=dtype)
+    assert np.array_equal(got, again)  # deterministic
+
+
+def test_fft_runs_split_and_the_rest_go_direct(ti):
+    """A station whose window breaks the run splits it; the broken station goes to the
+    direct kernels; the Miner sum takes the same fast path."""
+    from kernels import reductions
+    from roadviz.response import _setup, window_peaks, window_power_sum
+
+    case = _aligned_run(1300, 45)
+    ref = _conv_reference(case)
+    case["window_start"][700, 0] += 1
+    case["window_stop"][700, 0] += 1
+    one = {**case, "stations": case["stations"][700:701],
+           "window_start": case["window_start"][700:701], "window_stop": case["window_stop"][700:701]}
+    ref[700] = window_peaks(BEAM, **one, backend="numpy")[0]
+    got = window_peaks(BEAM, **case)
+    assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+    miner = window_power_sum(BEAM, **case, exponent=5.1, coefficient=1.3e-14)
+    np.testing.assert_allclose(miner, np.sum(np.maximum(ref, 0) ** 5.1, axis=1) / 1.3e-14,
+                               rtol=1e-9)
+    kv, _, u0, step = _setup(BEAM, "strain", 20.0, DT, case["forces"], np.array([0.0, -1.4]),
+                             case["stations"], 0.2, np.dtype(np.float64), None)
+    runs = reductions._fft_runs(u0, step, case["window_start"].astype(np.int32),
+                                case["window_stop"].astype(np.int32), kv.shape[1], "float64")
+    assert [(r[1], r[2]) for r in runs] == [(0, 700), (701, 1300)]

@@ -13,7 +13,9 @@ from roadviz.errors import InputError
 
 
 def _norm(result, criterion, statistic="p95"):
-    s = result.summary.filter((pl.col("criterion") == criterion) & (pl.col("statistic") == statistic))
+    s = result.summary.filter(
+        (pl.col("criterion") == criterion) & (pl.col("statistic") == statistic)
+    )
     return float(s["normalised"][0])
 
 
@@ -29,7 +31,11 @@ def test_flat_road_force_criteria_equal_nondynamic(ti):
             assert _norm(result, crit, stat) == pytest.approx(1.0, abs=1e-8)
     # Miner sum of the static wheel loads by hand: 100 Σ (P_i / A_i / 1 kPa)^4.8 / 2.8e19 %
     loads = vehicle.static_wheel_loads_n()
-    by_hand = 100 * sum((p / a / 1e3) ** 4.8 for p, a in zip(loads, vehicle.tyre_contact_area_m2)) / 2.8e19
+    by_hand = (
+        100
+        * sum((p / a / 1e3) ** 4.8 for p, a in zip(loads, vehicle.tyre_contact_area_m2, strict=True))
+        / 2.8e19
+    )
     np.testing.assert_allclose(st["fatigue_stress_pct"].to_numpy(), by_hand, rtol=1e-9)
 
 
@@ -51,7 +57,12 @@ def test_backends_agree_on_a_whole_case(ti):
     base = Case(profile="paper-1", speed_mps=25.0, length_m=120.0)
     a = pipeline.run_case(base)
     b = pipeline.run_case(dataclasses.replace(base, settings=Settings(backend="numpy")))
-    for col in ("strain_fatigue_pct", "permanent_deformation_m", "peak_strain", "peak_subgrade_stress_pa"):
+    for col in (
+        "strain_fatigue_pct",
+        "permanent_deformation_m",
+        "peak_strain",
+        "peak_subgrade_stress_pa",
+    ):
         x, y = a.stations[col].to_numpy(), b.stations[col].to_numpy()
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())
 

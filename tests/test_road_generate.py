@@ -92,13 +92,34 @@ def test_same_seed_same_profile_bit_for_bit():
     assert a.provenance.seed == 42 and a.provenance.spec == "paper-2"
 
 
+#: sha256 of ``from_spec("paper-2", length_m=300, dx_m=0.05, seed=42).z_m.tobytes()``
+#: (6001 float64 values), recorded with numpy 2.4.6 / scipy 1.17.1 on x86-64.
+PAPER2_SEED42_SHA256 = "8caff24308aa8c3050296209a2c13ce5097aa00ea031bcdbcc7bbbdef47b5d06"
+#: A few of its values, to full precision.
+PAPER2_SEED42_Z = {
+    0: 0.0029438508628565566,
+    1: 0.002453808378899363,
+    1000: 0.002901463788272524,
+    3000: -0.002791787095776722,
+    6000: 0.0011784999037329233,
+}
+
+
+def test_profile_is_pinned_to_literal_values():
+    """A change of generator, phase draw, PSD or FFT layout changes these literals. The
+    values are checked to 1e-12 (a generator/algorithm change moves them by far more); the
+    hash pins the bit-for-bit promise of the issue ("same profile on any machine")."""
+    import hashlib
+
+    a = from_spec("paper-2", length_m=300.0, dx_m=0.05, seed=42)
+    assert a.n == 6001
+    for i, v in PAPER2_SEED42_Z.items():
+        assert a.z_m[i] == pytest.approx(v, rel=1e-12, abs=0)
+    assert hashlib.sha256(a.z_m.tobytes()).hexdigest() == PAPER2_SEED42_SHA256
+
+
 def test_phases_are_pinned_to_pcg64():
-    # The phases are the first draws of PCG64(seed); pin a few profile values so that a
-    # change of generator or of the method shows up here.
-    rng = np.random.Generator(np.random.PCG64(5))
-    assert rng.uniform(0, 2 * np.pi, 3) == pytest.approx(
-        np.random.Generator(np.random.PCG64(5)).uniform(0, 2 * np.pi, 3), abs=0
-    )
+    # The phases are the first draws of PCG64(seed), as the direct cosine sum below assumes.
     p = from_spec("iso:A", length_m=10.0, dx_m=0.5, seed=5)  # 21 points: next_fast_len 24
     q = random_profile(iso8608("A"), length_m=10.0, dx_m=0.5, seed=5)
     assert p.z_m.tobytes() == q.z_m.tobytes()

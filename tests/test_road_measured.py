@@ -136,3 +136,40 @@ def test_measured_spec_is_cropped_to_length():
 def test_missing_file(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         read_profile(tmp_path / "nope.csv")
+
+
+def test_erd_channel_out_of_range_names_file_channel_and_count(tmp_path):
+    f = tmp_path / "two.erd"
+    f.write_text(
+        "ERDFILEV2.00\n      2,      3,     -1,      1,      5,       0.0250,     -1,\n"
+        "SHORTNAMLeft    Right\nEND\n 1 2\n 3 4\n 5 6\n"
+    )
+    assert read_profile(f, channel=1).provenance["channel_index"] == 1
+    assert read_profile(f, channel=1).provenance["n_channels"] == 2
+    for ch in (2, -1):
+        with pytest.raises(
+            InputError, match=rf"two.erd: channel {ch} does not exist; the file has 2"
+        ):
+            read_profile(f, channel=ch)
+    t = tmp_path / "one.csv"
+    t.write_text("0,0\n1,1\n")
+    with pytest.raises(InputError, match="one.csv: channel 1 does not exist; a text profile has 1"):
+        read_profile(t, channel=1)
+
+
+def test_directory_is_reported_as_a_directory(tmp_path):
+    with pytest.raises(InputError, match="is a directory"):
+        read_profile(tmp_path)
+    with pytest.raises(InputError, match="is a directory"):
+        from_spec(str(tmp_path), length_m=10.0, dx_m=0.1)
+
+
+@pytest.mark.parametrize("length", [0.0, -3.0, float("nan"), float("-inf")])
+def test_bad_crop_length_of_a_measured_spec(length):
+    with pytest.raises(InputError, match=r"length_m \(--length-m\) = .*allowed: a number > 0"):
+        from_spec(str(dataset("measured", "profile_1.txt")), length_m=length, dx_m=0.1)
+
+
+def test_channel_is_refused_for_generated_specs():
+    with pytest.raises(InputError, match="channel"):
+        from_spec("flat", length_m=10.0, dx_m=0.1, channel=1)

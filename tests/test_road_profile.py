@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from roadviz.errors import InputError
-from roadviz.road import Profile, Provenance, sinusoid, step
+from roadviz.road import Profile, Provenance, envelope, sinusoid, step
 
 
 def test_profile_is_immutable_and_copies_its_input():
@@ -106,3 +106,19 @@ def test_provenance_is_a_read_only_mapping_and_hashable():
     assert "seed" not in p.provenance and p.provenance.get("seed", 7) == 7
     assert hash(p.provenance) == hash(step(length_m=30.0, dx_m=0.1).provenance)
     assert p.provenance == step(length_m=30.0, dx_m=0.1).provenance
+
+
+def test_envelope_is_the_array_form_of_enveloped():
+    p = sinusoid(length_m=10.0, dx_m=0.01, amplitude_m=0.01, wavelength_m=0.7)
+    for L in (0.0, 0.01, 0.15, 0.2, 0.25):
+        e = envelope(p.z_m, p.dx_m, L)
+        assert isinstance(e, np.ndarray) and e.shape == (p.n,)
+        assert e.tobytes() == p.enveloped(L).z_m.tobytes()
+    assert envelope([0.0, 1.0, 2.0], 1.0, 0.0).tolist() == [0.0, 1.0, 2.0]  # point contact
+    # the trapezoid of an even window is the exact mean of the linear interpolant
+    z = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+    assert envelope(z, 0.1, 0.2)[2:4].tolist() == pytest.approx([0.25, 0.75], abs=1e-15)
+    with pytest.raises(InputError, match="contact_length_m"):
+        envelope(z, 0.1, -0.2)
+    with pytest.raises(InputError, match="longer than the profile"):
+        envelope(z, 0.1, 5.0)

@@ -55,18 +55,35 @@ def test_dlc_and_load_sharing():
 def test_summary_normalisation_arithmetic():
     n = 101
     dyn = np.arange(1.0, n + 1)
-    ident = {"case": "k", "profile": "p", "profile_kind": "random", "seed": 0, "vehicle": "v", "speed_mps": 10.0}
+    ident = {
+        "case": "k",
+        "profile": "p",
+        "profile_kind": "random",
+        "seed": 0,
+        "vehicle": "v",
+        "speed_mps": 10.0,
+    }
     crit = {col: dyn * (i + 1) for i, (col, _) in enumerate(tables.CRITERIA.values())}
     nd = {col: np.full(n, 4.0 * (i + 1)) for i, (col, _) in enumerate(tables.CRITERIA.values())}
-    frame = tables.stations_frame(ident, stations=np.arange(n) * 0.1, dynamic=crit, nondynamic=nd,
-                                  peak_strain=np.zeros(n), peak_stress_pa=np.zeros(n))
+    frame = tables.stations_frame(
+        ident,
+        stations=np.arange(n) * 0.1,
+        dynamic=crit,
+        nondynamic=nd,
+        peak_strain=np.zeros(n),
+        peak_stress_pa=np.zeros(n),
+    )
     summ = tables.summary_frame(ident, frame)
     assert summ.height == len(tables.CRITERIA) * len(stats.STATISTICS)
-    row = summ.filter((pl.col("criterion") == "fatigue_stress") & (pl.col("statistic") == "p95")).row(0, named=True)
+    row = summ.filter(
+        (pl.col("criterion") == "fatigue_stress") & (pl.col("statistic") == "p95")
+    ).row(0, named=True)
     assert row["dynamic"] == pytest.approx(2 * 96.0)
     assert row["nondynamic"] == pytest.approx(8.0)
     assert row["normalised"] == pytest.approx(96.0 / 4.0)
-    std = summ.filter((pl.col("criterion") == "aggregate_force") & (pl.col("statistic") == "std")).row(0, named=True)
+    std = summ.filter(
+        (pl.col("criterion") == "aggregate_force") & (pl.col("statistic") == "std")
+    ).row(0, named=True)
     assert std["normalised"] == pytest.approx(np.std(dyn, ddof=1) / 4.0)
     skew = summ.filter(pl.col("statistic") == "skewness")
     assert skew["normalised"].null_count() == skew.height

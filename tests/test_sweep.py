@@ -13,7 +13,9 @@ from roadviz.case import Case
 from roadviz.cli import main
 from roadviz.sweep import run_sweep
 
-CASES = [Case(profile=p, speed_mps=v, length_m=70.0) for p in ("flat", "step-12mm") for v in (10.0, 20.0)]
+CASES = [
+    Case(profile=p, speed_mps=v, length_m=70.0) for p in ("flat", "step-12mm") for v in (10.0, 20.0)
+]
 
 
 class Stop(Exception):
@@ -95,22 +97,48 @@ def test_cli_bad_input_is_one_line(ti, tmp_path, capsys, argv, needle):
 def test_cli_bad_vehicle_file(ti, tmp_path, capsys):
     bad = tmp_path / "v.toml"
     bad.write_text("[nonsense]\nx = 1\n")
-    code, err = _err(capsys, ["run", "--profile", "flat", "--speed-mps", "10", "--vehicle", str(bad),
-                              "--out", str(tmp_path / "o")])
+    code, err = _err(
+        capsys,
+        [
+            "run",
+            "--profile",
+            "flat",
+            "--speed-mps",
+            "10",
+            "--vehicle",
+            str(bad),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+    )
     assert code != 0 and len(err.splitlines()) == 1 and "v.toml" in err
 
 
 def test_cli_missing_and_unwritable_output(ti, tmp_path, capsys):
-    code, err = _err(capsys, ["run", "--profile", "flat", "--speed-mps", "10", "--length-m", "60",
-                              "--out", str(tmp_path / "no" / "such")])
+    code, err = _err(
+        capsys,
+        [
+            "run",
+            "--profile",
+            "flat",
+            "--speed-mps",
+            "10",
+            "--length-m",
+            "60",
+            "--out",
+            str(tmp_path / "no" / "such"),
+        ],
+    )
     assert code != 0 and "does not exist" in err and len(err.splitlines()) == 1
     f = tmp_path / "afile"
     f.write_text("x")
     code, err = _err(capsys, ["run", "--profile", "flat", "--speed-mps", "10", "--out", str(f)])
     assert code != 0 and "is a file" in err
     # /proc/1 is a directory no one may write into, root included
-    code, err = _err(capsys, ["run", "--profile", "flat", "--speed-mps", "10", "--length-m", "60",
-                              "--out", "/proc/1"])
+    code, err = _err(
+        capsys,
+        ["run", "--profile", "flat", "--speed-mps", "10", "--length-m", "60", "--out", "/proc/1"],
+    )
     assert code != 0 and "not writable" in err and len(err.splitlines()) == 1
 
 
@@ -119,8 +147,12 @@ def test_cli_help_and_no_traceback_in_a_real_process(tmp_path):
     for sub in ("run", "sweep", "reproduce", "profile", "iri", "modes"):
         r = subprocess.run([*env_cmd, sub, "--help"], capture_output=True, text=True, timeout=120)
         assert r.returncode == 0 and "usage" in r.stdout.lower(), sub
-    r = subprocess.run([*env_cmd, "run", "--profile", "flat", "--speed-mps", "x", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [*env_cmd, "run", "--profile", "flat", "--speed-mps", "x", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1
     assert not any(Path(tmp_path).iterdir())
 
@@ -132,8 +164,20 @@ def test_sweep_killed_by_a_signal_resumes_without_loss_or_duplicates(ti, tmp_pat
     import time
 
     out = tmp_path / "sweep"
-    argv = [sys.executable, "-m", "roadviz", "sweep", "--profiles", "flat,step-12mm",
-            "--speeds-mps", "10:25:5", "--length-m", "70", "--out", str(out)]
+    argv = [
+        sys.executable,
+        "-m",
+        "roadviz",
+        "sweep",
+        "--profiles",
+        "flat,step-12mm",
+        "--speeds-mps",
+        "10:25:5",
+        "--length-m",
+        "70",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
@@ -152,10 +196,33 @@ def test_sweep_killed_by_a_signal_resumes_without_loss_or_duplicates(ti, tmp_pat
     assert f"{8 - finished_before} run, {finished_before} already done" in r.stdout
     assert not list((out / "cases").glob(".tmp-*"))
     whole = tmp_path / "whole"
-    assert subprocess.run([*argv[:-1], str(whole)], capture_output=True, timeout=300).returncode == 0
+    assert (
+        subprocess.run([*argv[:-1], str(whole)], capture_output=True, timeout=300).returncode == 0
+    )
     for name in ("stations", "summary", "wheels"):
         a = tables.read_table(out / f"{name}.parquet", name)
         b = tables.read_table(whole / f"{name}.parquet", name)
         assert_frame_equal(a, b)
         if name == "summary":
             assert a.select(pl.col("case").n_unique()).item() == 8
+
+
+def test_atomic_write_refuses_a_directory_and_keeps_the_old_file(tmp_path):
+    from roadviz.atomic import write_text_atomic
+    from roadviz.errors import InputError
+
+    target = tmp_path / "t.txt"
+    target.write_text("old")
+
+    def broken(p):
+        p.write_text("half")
+        raise RuntimeError("writer died")
+
+    from roadviz.atomic import write_atomic
+
+    with pytest.raises(RuntimeError):
+        write_atomic(target, broken)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["t.txt"]
+    with pytest.raises(InputError, match="is a directory"):
+        write_text_atomic(tmp_path, "x")

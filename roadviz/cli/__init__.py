@@ -58,6 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"roadviz: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file system refusal the checks above did not foresee
+        where = f" '{exc.filename}'" if exc.filename else ""
+        print(f"roadviz: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("roadviz: interrupted", file=sys.stderr)
         return 130

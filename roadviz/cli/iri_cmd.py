@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from roadviz.cli.profile_cmd import channel_note
 from roadviz.iri import iri, iri_segments, segment_edges_m
 from roadviz.road import read_profile
 
@@ -26,15 +27,23 @@ def register(subparsers) -> None:
         help="also report the IRI of consecutive segments of this length (m)",
     )
     p.add_argument(
+        "--channel",
+        type=int,
+        default=0,
+        metavar="N",
+        help="channel of an ERD file, 0-based (default 0, the first)",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
-        help="print a JSON object {iri_m_per_km, length_m, segments: [...]}",
+        help="print a JSON object {iri_m_per_km, length_m, channel, segments: [...]}",
     )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    prof = read_profile(args.file)
+    prof = read_profile(args.file, channel=args.channel)
+    pv = prof.provenance
     total = iri(prof)
     segments = []
     if args.segment_m is not None:
@@ -49,12 +58,17 @@ def run(args: argparse.Namespace) -> int:
             "file": str(args.file),
             "length_m": prof.length_m,
             "dx_m": prof.dx_m,
+            "channel": pv.get("channel_index", 0),
+            "channel_name": pv.get("channel") if isinstance(pv.get("channel"), str) else None,
             "iri_m_per_km": total,
             "segments": segments,
         }
         print(json.dumps(doc))
         return 0
-    print(f"IRI {total:.3f} m/km  ({args.file}, {prof.length_m:g} m at {prof.dx_m:g} m)")
+    print(
+        f"IRI {total:.3f} m/km  ({args.file}{channel_note(prof)}, "
+        f"{prof.length_m:g} m at {prof.dx_m:g} m)"
+    )
     for s in segments:
         v = s["iri_m_per_km"]
         shown = f"{v:8.3f}" if v is not None else "     n/a"

@@ -17,7 +17,10 @@ def register(subparsers) -> None:
         description=(
             "Linearise the vehicle about its static state (equivalent linear springs and "
             "dashpots, §4.3) and list its natural modes, highest frequency first: "
-            "f_n = |lambda| / 2 pi and zeta = -Re(lambda) / |lambda| (Table 1's notes)."
+            "f_n = |lambda| / 2 pi and zeta = -Re(lambda) / |lambda| (Table 1's notes); "
+            "real eigenvalues are listed as overdamped with their decay rate. Leaf springs "
+            "are linearised at the one amplitude and frequency of the vehicle file's "
+            "[linearisation] table for all modes."
         ),
     )
     p.add_argument(
@@ -43,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{vehicle.name}: natural modes of the linearised model (§4.3, Table 1)")
     if vehicle.system.n_ch:
-        from roadviz.vehicle.modes import equivalent_linear
+        from roadviz.vehicle.modes import equivalent_linear, linearisation_note
+
+        print(f"  {linearisation_note(vehicle)}")
 
         k_eq, c_eq, _ = equivalent_linear(vehicle)
         lin = vehicle.linearisation
@@ -54,5 +59,11 @@ def run(args: argparse.Namespace) -> int:
             )
     print(f"{'f (Hz)':>8}  {'zeta':>6}  mode")
     for m in modes:
-        print(f"{m.frequency_hz:8.2f}  {m.damping_ratio:6.3f}  {m.description}")
+        if m.overdamped:
+            print(
+                f"{'-':>8}  {'-':>6}  {m.description} (overdamped, decay rate "
+                f"{m.decay_rate_per_s:.3g} 1/s)"
+            )
+        else:
+            print(f"{m.frequency_hz:8.2f}  {m.damping_ratio:6.3f}  {m.description}")
     return 0

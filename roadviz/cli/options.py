@@ -13,20 +13,41 @@ from roadviz.tables import FORMATS
 
 
 def add_case_options(p: argparse.ArgumentParser, *, profile: bool = True) -> None:
-    p.add_argument("--vehicle", default="tandem-leaf",
-                   help="shipped vehicle (tandem-leaf, tandem-air, quarter-car) or a TOML file")
-    p.add_argument("--pavement", default=str(dataset("pavements", "flexible.toml")),
-                   help="pavement TOML file (default: the shipped flexible pavement)")
-    p.add_argument("--damage", default=str(dataset("damage", "cebon1986.toml")),
-                   help="damage-constant TOML file (default: the paper's constants)")
+    p.add_argument(
+        "--vehicle",
+        default="tandem-leaf",
+        help="shipped vehicle (tandem-leaf, tandem-air, quarter-car) or a TOML file",
+    )
+    p.add_argument(
+        "--pavement",
+        default=str(dataset("pavements", "flexible.toml")),
+        help="pavement TOML file (default: the shipped flexible pavement)",
+    )
+    p.add_argument(
+        "--damage",
+        default=str(dataset("damage", "cebon1986.toml")),
+        help="damage-constant TOML file (default: the paper's constants)",
+    )
     p.add_argument("--seed", default="0", help="seed of random profiles (default 0)")
-    p.add_argument("--length-m", default=None,
-                   help="profile length, m (default 250 for random profiles, 60 otherwise)")
-    p.add_argument("--backend", default="taichi", help=f"superposition backend: {'|'.join(BACKENDS)}")
-    p.add_argument("--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}")
+    p.add_argument(
+        "--length-m",
+        default=None,
+        help="profile length, m (default 250 for random profiles, 60 otherwise)",
+    )
+    p.add_argument(
+        "--backend", default="taichi", help=f"superposition backend: {'|'.join(BACKENDS)}"
+    )
+    p.add_argument(
+        "--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}"
+    )
     names = ", ".join(f.name for f in dataclasses.fields(Settings) if f.name != "backend")
-    p.add_argument("--setting", action="append", default=[], metavar="NAME=VALUE",
-                   help=f"override a numerical setting (repeatable): {names}")
+    p.add_argument(
+        "--setting",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=f"override a numerical setting (repeatable): {names}",
+    )
 
 
 def parse_float(text: str, name: str, *, positive: bool = True) -> float:
@@ -52,7 +73,9 @@ def parse_speeds(text: str) -> list[float]:
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise InputError(f"--speeds-mps '{text}' is malformed; allowed: START:STOP:STEP or V1,V2,...")
+            raise InputError(
+                f"--speeds-mps '{text}' is malformed; allowed: START:STOP:STEP or V1,V2,..."
+            )
         start, stop, step = (parse_float(p, "--speeds-mps", positive=True) for p in parts)
         if stop < start:
             raise InputError(f"--speeds-mps '{text}': STOP {stop:g} is below START {start:g}")
@@ -99,8 +122,13 @@ def check_files(args) -> None:
     """Load the vehicle, pavement and damage files once, so their errors come first."""
     from roadviz import pipeline
 
-    case = Case(profile="flat", speed_mps=1.0, vehicle=args.vehicle, pavement=args.pavement,
-                damage=args.damage)
+    case = Case(
+        profile="flat",
+        speed_mps=1.0,
+        vehicle=args.vehicle,
+        pavement=args.pavement,
+        damage=args.damage,
+    )
     pipeline.load_vehicle(str(case.vehicle_path))
     pipeline.load_beam(str(case.pavement))
     pipeline.load_constants(str(case.damage))
@@ -115,8 +143,16 @@ def make_cases(args, profiles: list[str], speeds: list[float]) -> list[Case]:
     check_files(args)
     settings = parse_settings(args.setting, backend=args.backend)
     return [
-        Case(profile=p, speed_mps=v, seed=seed, length_m=length, vehicle=args.vehicle,
-             pavement=args.pavement, damage=args.damage, settings=settings)
+        Case(
+            profile=p,
+            speed_mps=v,
+            seed=seed,
+            length_m=length,
+            vehicle=args.vehicle,
+            pavement=args.pavement,
+            damage=args.damage,
+            settings=settings,
+        )
         for p in profiles
         for v in speeds
     ]

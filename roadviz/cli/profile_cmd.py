@@ -35,6 +35,13 @@ def register(subparsers) -> None:
         help=f"sample spacing in m (default {DEFAULT_DX_M:g}; generated profiles only)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of a random profile (default 0)")
+    p.add_argument(
+        "--channel",
+        type=int,
+        default=None,
+        metavar="N",
+        help="channel of a measured ERD file, 0-based (default 0, the first)",
+    )
     p.add_argument("--out", required=True, metavar="FILE", help="output file (.csv, or .erd)")
     p.set_defaults(func=run)
 
@@ -45,11 +52,23 @@ def run(args: argparse.Namespace) -> int:
     length = args.length_m
     if length is None:
         length = float("inf") if measured else DEFAULT_LENGTH_M
-    prof = from_spec(args.spec, length_m=length, dx_m=args.dx_m, seed=args.seed)
+    prof = from_spec(
+        args.spec, length_m=length, dx_m=args.dx_m, seed=args.seed, channel=args.channel
+    )
     out = Path(args.out)
     if out.suffix.lower() == ".erd":
         write_erd(prof, out)
     else:
         write_csv(prof, out)
-    print(f"wrote {out}: {prof!r}")
+    print(f"wrote {out}: {prof!r}{channel_note(prof)}")
     return 0
+
+
+def channel_note(prof) -> str:
+    """``", channel 1 'Right' of 2"`` for a profile read from an ERD file, else ``""``."""
+    pv = prof.provenance
+    if pv.get("channel_index") is None:
+        return ""
+    name = pv.get("channel")
+    named = f" '{name}'" if isinstance(name, str) else ""
+    return f", channel {pv['channel_index']}{named} of {pv['n_channels']}"

@@ -6,10 +6,16 @@ from roadviz.cli import options
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run one case (profile × speed) and write its tables",
-                       description="Run one case and write DIR/stations.*, DIR/summary.* and DIR/wheels.*.")
-    p.add_argument("--profile", required=True,
-                   help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file")
+    p = sub.add_parser(
+        "run",
+        help="run one case (profile × speed) and write its tables",
+        description="Run one case and write DIR/stations.*, DIR/summary.* and DIR/wheels.*.",
+    )
+    p.add_argument(
+        "--profile",
+        required=True,
+        help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file",
+    )
     p.add_argument("--speed-mps", required=True, help="vehicle speed, m/s")
     p.add_argument("--out", required=True, help="output directory (created if its parent exists)")
     options.add_case_options(p)
@@ -30,6 +36,6 @@ def main(args) -> int:
         if isinstance(err, InputError):
             raise err
         raise RuntimeError(f"case {case.label()} failed: {err}") from err
-    for name, path in report.outputs.items():
+    for path in report.outputs.values():
         print(f"wrote {path}")
     return 0

@@ -9,12 +9,19 @@ from roadviz.cli import options
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "sweep", help="run profiles × speeds, resumably, and write combined tables",
+        "sweep",
+        help="run profiles × speeds, resumably, and write combined tables",
         description="Run every profile at every speed. Each case is written atomically under "
         "DIR/cases/; an interrupted sweep resumes by skipping finished cases.",
     )
-    p.add_argument("--profiles", required=True, help="comma-separated profile specs, e.g. paper-1,paper-2,step-12mm")
-    p.add_argument("--speeds-mps", required=True, help="START:STOP:STEP (stop included) or V1,V2,...")
+    p.add_argument(
+        "--profiles",
+        required=True,
+        help="comma-separated profile specs, e.g. paper-1,paper-2,step-12mm",
+    )
+    p.add_argument(
+        "--speeds-mps", required=True, help="START:STOP:STEP (stop included) or V1,V2,..."
+    )
     p.add_argument("--out", required=True, help="sweep directory")
     options.add_case_options(p)
     p.set_defaults(func=main)

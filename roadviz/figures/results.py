@@ -32,10 +32,11 @@ PROFILE_STYLE = {"paper-1": ("Profile 1 (good)", "-"), "paper-2": ("Profile 2 (v
 PERCENTILE_STYLE = {"p95": ("95th", "o"), "p98": ("98th", "s"), "p99": ("99th", "^")}
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, *, tight: bool = False) -> Path:
     path = Path(path)
     fig.tight_layout()
-    write_atomic(path, lambda p: fig.savefig(p, format="png", dpi=120))
+    extra = {"bbox_inches": "tight", "pad_inches": 0.15} if tight else {}
+    write_atomic(path, lambda p: fig.savefig(p, format="png", dpi=120, **extra))
     plt.close(fig)
     return path
 
@@ -48,7 +49,9 @@ def _case(stations: pl.DataFrame, profile: str, speed_mps: float) -> pl.DataFram
     return stations.filter((pl.col("profile") == profile) & (pl.col("speed_mps") == nearest))
 
 
-def distribution(stations, criterion, path, *, profile="paper-1", speed_mps=30.0, probability=False):
+def distribution(
+    stations, criterion, path, *, profile="paper-1", speed_mps=30.0, probability=False
+):
     """Histogram of a criterion over stations with its Gaussian and non-dynamic value
     (Figures 7, 11, 14, 17); with ``probability``, a Gaussian probability plot beside it."""
     col = CRITERIA[criterion][0]
@@ -57,11 +60,18 @@ def distribution(stations, criterion, path, *, profile="paper-1", speed_mps=30.0
     v = frame[col].to_numpy() * scale
     nd = float(frame[nondynamic_column(col)][0]) * scale
     speed = float(frame["speed_mps"][0])
-    fig, axes = plt.subplots(1, 2 if probability else 1, figsize=(11 if probability else 6, 4.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, 2 if probability else 1, figsize=(11 if probability else 6, 4.2), squeeze=False
+    )
     ax = axes[0, 0]
     ax.hist(v, bins=50, density=True, color="0.75", edgecolor="0.4", label="stations")
     grid = np.linspace(v.min(), v.max(), 300)
-    ax.plot(grid, sps.norm.pdf(grid, v.mean(), v.std(ddof=1)), "k--", label="Gaussian, same mean and s.d.")
+    ax.plot(
+        grid,
+        sps.norm.pdf(grid, v.mean(), v.std(ddof=1)),
+        "k--",
+        label="Gaussian, same mean and s.d.",
+    )
     ax.axvline(nd, color="C3", lw=2, label="non-dynamic")
     ax.set_xlabel(f"{name} ({unit})")
     ax.set_ylabel(f"Probability density (1/{unit})")
@@ -88,7 +98,9 @@ def percentiles_against_speed(summary, criterion, path, *, profile="paper-1"):
     rows = summary.filter((pl.col("criterion") == criterion) & (pl.col("profile") == profile))
     for stat, (label, marker) in PERCENTILE_STYLE.items():
         s = rows.filter(pl.col("statistic") == stat).sort("speed_mps")
-        ax.plot(s["speed_mps"], s["dynamic"] * scale, marker=marker, ms=4, label=f"{label} percentile")
+        ax.plot(
+            s["speed_mps"], s["dynamic"] * scale, marker=marker, ms=4, label=f"{label} percentile"
+        )
     nd = rows.filter(pl.col("statistic") == "mean")["nondynamic"]
     if nd.len():
         ax.axhline(float(nd[0]) * scale, color="0.5", ls=":", label="non-dynamic (static loads)")
@@ -108,11 +120,21 @@ def normalised_against_speed(summary, criterion, path, *, step_profile="step-12m
     rows = summary.filter(pl.col("criterion") == criterion)
     for prof, (plabel, ls) in PROFILE_STYLE.items():
         for stat, (label, marker) in PERCENTILE_STYLE.items():
-            s = rows.filter((pl.col("profile") == prof) & (pl.col("statistic") == stat)).sort("speed_mps")
+            s = rows.filter((pl.col("profile") == prof) & (pl.col("statistic") == stat)).sort(
+                "speed_mps"
+            )
             if s.height:
-                ax.plot(s["speed_mps"], s["normalised"], ls=ls, marker=marker, ms=3,
-                        label=f"{plabel}, {label}")
-    s = rows.filter((pl.col("profile") == step_profile) & (pl.col("statistic") == "max")).sort("speed_mps")
+                ax.plot(
+                    s["speed_mps"],
+                    s["normalised"],
+                    ls=ls,
+                    marker=marker,
+                    ms=3,
+                    label=f"{plabel}, {label}",
+                )
+    s = rows.filter((pl.col("profile") == step_profile) & (pl.col("statistic") == "max")).sort(
+        "speed_mps"
+    )
     if s.height:
         ax.plot(s["speed_mps"], s["normalised"], "k-", lw=2, label="12 mm step, largest peak")
     ax.axhline(1.0, color="0.5", lw=0.8)
@@ -136,7 +158,13 @@ def along_road(stations, path, *, profile="step-12mm", speed_mps=30.0, step_x_m=
     if step_x_m is not None:
         ax.axvline(0.0, color="C3", ls="--", label="step")
         k = int(np.argmax(f))
-        ax.plot(x[k] - ref, f[k] / gw, "o", color="C3", label=f"largest: {x[k] - ref:+.2f} m from the step")
+        ax.plot(
+            x[k] - ref,
+            f[k] / gw,
+            "o",
+            color="C3",
+            label=f"largest: {x[k] - ref:+.2f} m from the step",
+        )
         ax.set_xlabel("Distance from the step (m)")
         ax.legend(fontsize=8)
     else:
@@ -154,10 +182,48 @@ def modes_table(modes, path, *, reference=None):
     cells = []
     for i, m in enumerate(modes):
         ref = reference[i] if reference and i < len(reference) else ("", "")
-        cells.append([f"{m.frequency_hz:.2f}", f"{m.damping_ratio:.3f}", str(ref[0]), str(ref[1]), m.description])
-    table = ax.table(cellText=cells, colLabels=["f (Hz)", "ζ", "paper f (Hz)", "paper ζ", "mode"],
-                     loc="center", cellLoc="left", colWidths=[0.09, 0.08, 0.12, 0.09, 0.62])
+        cells.append(
+            [
+                f"{m.frequency_hz:.2f}",
+                f"{m.damping_ratio:.3f}",
+                str(ref[0]),
+                str(ref[1]),
+                m.description,
+            ]
+        )
+    table = ax.table(
+        cellText=cells,
+        colLabels=["f (Hz)", "ζ", "paper f (Hz)", "paper ζ", "mode"],
+        loc="center",
+        cellLoc="left",
+        colWidths=[0.09, 0.08, 0.12, 0.09, 0.62],
+    )
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     ax.set_title("Table 1: natural modes of the linearised vehicle model")
+    return _save(fig, path, tight=True)
+
+
+def suspension_comparison(summaries: dict, path, *, profile="paper-1", statistic="p95"):
+    """Normalised damage against speed for several suspensions on one profile.
+
+    ``summaries`` maps a label (e.g. ``"leaf-spring tandem"``) to a ``summary`` table.
+    Beyond the paper: the same four criteria for a "road-friendly" air suspension.
+    """
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
+    for ax, crit in zip(axes, CRITERIA, strict=True):
+        for label, summary in summaries.items():
+            s = summary.filter(
+                (pl.col("criterion") == crit)
+                & (pl.col("profile") == profile)
+                & (pl.col("statistic") == statistic)
+            ).sort("speed_mps")
+            ax.plot(s["speed_mps"], s["normalised"], marker="o", ms=3, label=label)
+        ax.axhline(1.0, color="0.5", lw=0.8)
+        ax.set_title(LABELS[crit][0], fontsize=9)
+        ax.set_xlabel("Speed (m/s)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(f"{statistic} percentile, dynamic / non-dynamic (-)")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{PROFILE_STYLE.get(profile, (profile,))[0]}: leaf-spring against air suspension")
     return _save(fig, path)

@@ -4,6 +4,9 @@
 >>> p = from_spec("paper-1", length_m=200.0, dx_m=0.05, seed=1)
 >>> p.enveloped(0.25).n == p.n
 True
+
+Tyre envelopment (§4.1) has one definition, :func:`envelope` (an array function);
+:meth:`Profile.enveloped` applies it to a profile.
 """
 
 from roadviz.road.generate import (
@@ -16,7 +19,7 @@ from roadviz.road.generate import (
     step,
 )
 from roadviz.road.measured import read_erd, read_profile, read_text, write_csv, write_erd
-from roadviz.road.profile import Profile, Provenance
+from roadviz.road.profile import Profile, Provenance, envelope
 from roadviz.road.psd import ISO_CLASSES, TwoIndexPSD, iso8608, load_psd
 from roadviz.road.spec import SPEC_HELP, from_spec, spec_kind
 
@@ -29,6 +32,7 @@ __all__ = [
     "TwoIndexPSD",
     "bump",
     "default_band",
+    "envelope",
     "flat",
     "from_spec",
     "iso8608",

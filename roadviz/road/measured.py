@@ -307,7 +307,10 @@ def read_erd(path: str | Path, *, channel: int | str = 0, dx_m: float | None = N
     else:
         ich = int(channel)
         if not 0 <= ich < nchan:
-            raise InputError(f"{p}: channel {channel} out of range; the file has {nchan}")
+            raise InputError(
+                f"{p}: channel {channel} does not exist; the file has {nchan} channel(s), "
+                f"numbered 0 to {nchan - 1}"
+            )
     zunit = units[ich] if ich < len(units) and units[ich] else "m"
     fz = _unit_factor(zunit, where=f"{p}: UNITSNAM")
     x0 = 0.0
@@ -344,7 +347,9 @@ def read_erd(path: str | Path, *, channel: int | str = 0, dx_m: float | None = N
     dx = delta * fx
     details: dict[str, object] = {
         "format": "erd",
-        "channel": names[ich] if ich < len(names) else ich,
+        "channel": names[ich] if ich < len(names) and names[ich] else ich,
+        "channel_index": ich,
+        "n_channels": nchan,
     }
     if "TITLE" in keys:
         details["title"] = keys["TITLE"].strip()
@@ -353,7 +358,9 @@ def read_erd(path: str | Path, *, channel: int | str = 0, dx_m: float | None = N
     return prof.resampled(dx_m) if dx_m is not None else prof
 
 
-def read_profile(path: str | Path, *, dx_m: float | None = None, channel: int | str = 0) -> Profile:
+def read_profile(
+    path: str | Path, *, dx_m: float | None = None, channel: int | str | None = 0
+) -> Profile:
     """Read a measured profile, ERD or text/CSV (chosen by the first line, then the suffix).
 
     Parameters
@@ -363,15 +370,21 @@ def read_profile(path: str | Path, *, dx_m: float | None = None, channel: int | 
     dx_m : float, optional
         Resample onto this spacing (m); default: the file's (median) spacing.
     channel : int or str
-        ERD channel (index or SHORTNAM); ignored for text.
+        ERD channel (0-based index or SHORTNAM). A text profile has one channel, 0.
     """
     p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory; expected a profile file (.csv/.txt/.erd)")
     if not p.is_file():
         raise InputError(f"{p}: no such file")
     with open(p, "rb") as fh:
         head = fh.read(16).decode("ascii", errors="replace").lstrip().upper()
     if head.startswith("ERD") or p.suffix.lower() == ".erd":
         return read_erd(p, channel=channel, dx_m=dx_m)
+    if channel not in (0, None):
+        raise InputError(
+            f"{p}: channel {channel} does not exist; a text profile has 1 channel, numbered 0"
+        )
     return read_text(p, dx_m=dx_m)
 
 

@@ -213,42 +213,11 @@ class Profile:
 
     # --- transformations --------------------------------------------------------------
     def enveloped(self, contact_length_m: float) -> Profile:
-        """The profile averaged over a tyre contact length (§4.1, "simple contact patch
-        averaging for envelopment of short wavelength road roughness").
-
-        A centred moving average of width ``L = m dx`` with ``m = round(L / dx)``: for odd
-        ``m`` the mean of ``m`` samples, for even ``m`` the trapezoidal mean over ``m + 1``
-        samples (half weight at both ends), so the window is ``L`` wide either way. The
-        ends are extended by point reflection about the first and last samples
-        (``z(x0 - s) = 2 z(x0) - z(x0 + s)``), which keeps a straight grade straight up to
-        the ends; the result has the input's grid.
-
-        Parameters
-        ----------
-        contact_length_m : float
-            Tyre contact length (m), > 0. A length under 1.5 dx leaves the profile unchanged
-            (but still recorded in the provenance).
-        """
-        L = require_positive("contact_length_m", contact_length_m)
-        m = int(round(L / self.dx_m))
-        z = self.z_m
-        if m >= 2:
-            half = m // 2
-            if half >= self.n:
-                raise InputError(
-                    f"contact_length_m = {L:g} is longer than the profile ({self.length_m:g} m)"
-                )
-            w = np.ones(2 * half + 1)
-            if m % 2 == 0:
-                w[0] = w[-1] = 0.5
-            w /= w.sum()
-            ref = z[0]
-            zc = z - ref  # keep the sums small for absolute elevations
-            head = 2 * zc[0] - zc[half:0:-1]
-            tail = 2 * zc[-1] - zc[-2 : -half - 2 : -1]
-            padded = np.concatenate([head, zc, tail])
-            z = np.convolve(padded, w, mode="valid") + ref
-        prov = dataclasses.replace(self.provenance, contact_length_m=L)
+        """The profile averaged over a tyre contact length (§4.1), by :func:`envelope`
+        (the one definition of tyre envelopment); same grid, and the contact length is
+        recorded in the provenance."""
+        z = envelope(self.z_m, self.dx_m, contact_length_m)
+        prov = dataclasses.replace(self.provenance, contact_length_m=float(contact_length_m))
         return Profile(z, self.dx_m, self.x0_m, prov)
 
     def relative(self) -> Profile:
@@ -285,3 +254,62 @@ def grid_points(length_m: float, dx_m: float, *, where: str = "profile") -> int:
     if n > 200_000_000:
         raise InputError(f"{where}: {n} points (length {L:g} m / dx {dx:g} m); allowed: up to 2e8")
     return n
+
+
+def envelope(z_m: Any, dx_m: float, contact_length_m: float) -> np.ndarray:
+    """Tyre envelopment (§4.1, "simple contact patch averaging for envelopment of short
+    wavelength road roughness"): the elevation averaged over the contact length.
+
+    This is roadviz's single definition of tyre envelopment; :meth:`Profile.enveloped`
+    and the vehicle models use it.
+
+    A centred moving average of width ``L = m dx`` with ``m = round(L / dx)``: for odd
+    ``m`` the mean of ``m`` samples, for even ``m`` the trapezoidal mean over ``m + 1``
+    samples (half weight at both ends), so the window is ``m dx`` wide either way (for even
+    ``m`` it is the exact mean of the linearly interpolated profile over the window). The
+    ends are extended by point reflection about the first and last samples
+    (``z(x0 - s) = 2 z(x0) - z(x0 + s)``), which keeps a straight grade straight up to the
+    ends. A length under 1.5 dx (``m < 2``), zero included, leaves the profile unchanged.
+
+    Parameters
+    ----------
+    z_m : array_like, `[n]`
+        Elevation (m) on an equal grid; absolute elevations are fine (the sums are taken
+        relative to ``z_m[0]``).
+    dx_m : float
+        Spacing (m), > 0.
+    contact_length_m : float
+        Tyre contact length (m), >= 0, at most about twice the profile's length.
+
+    Returns
+    -------
+    ndarray, `[n]`
+        The enveloped elevation (m), on the same grid (a new array).
+    """
+    z = np.array(z_m, dtype=np.float64, copy=True).reshape(-1)
+    if z.size < 2:
+        raise InputError(f"envelope: a profile needs at least 2 points, got {z.size}")
+    if not np.isfinite(z).all():
+        i = int(np.flatnonzero(~np.isfinite(z))[0])
+        raise InputError(f"envelope: z[{i}] = {z[i]}; allowed: finite numbers")
+    dx = require_positive("dx_m", dx_m, where="envelope")
+    L = require_positive("contact_length_m", contact_length_m, where="envelope", allow_zero=True)
+    m = int(round(L / dx))
+    if m < 2:
+        return z
+    half = m // 2
+    if half >= z.size:
+        raise InputError(
+            f"envelope: contact_length_m = {L:g} is longer than the profile "
+            f"({(z.size - 1) * dx:g} m)"
+        )
+    w = np.ones(2 * half + 1)
+    if m % 2 == 0:
+        w[0] = w[-1] = 0.5
+    w /= w.sum()
+    ref = z[0]
+    zc = z - ref  # keep the sums small for absolute elevations
+    head = 2 * zc[0] - zc[half:0:-1]
+    tail = 2 * zc[-1] - zc[-2 : -half - 2 : -1]
+    padded = np.concatenate([head, zc, tail])
+    return np.convolve(padded, w, mode="valid") + ref

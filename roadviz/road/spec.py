@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -44,6 +45,8 @@ def spec_kind(spec: str) -> str:
     if key == "flat" or re.fullmatch(r"step-(\d+(?:\.\d+)?)mm", key):
         return "deterministic"
     p = Path(s)
+    if p.is_dir():
+        raise InputError(f"profile spec '{s}' is a directory; allowed: {SPEC_HELP}")
     if p.suffix.lower() == ".toml":
         if not p.is_file():
             raise InputError(f"profile spec '{s}': no such road-spec file")
@@ -54,7 +57,9 @@ def spec_kind(spec: str) -> str:
     raise InputError(f"profile spec '{s}' is unknown and is not a file; allowed: {SPEC_HELP}")
 
 
-def from_spec(spec: str, *, length_m: float, dx_m: float, seed: int = 0) -> Profile:
+def from_spec(
+    spec: str, *, length_m: float | None, dx_m: float, seed: int = 0, channel: int | None = None
+) -> Profile:
     """The profile a spec string names.
 
     Parameters
@@ -66,9 +71,13 @@ def from_spec(spec: str, *, length_m: float, dx_m: float, seed: int = 0) -> Prof
         ``.toml`` two-index road specification, or the path of a measured profile.
     length_m, dx_m : float
         Length and spacing (m) of a generated profile. A measured profile keeps its own
-        spacing and is cropped to ``length_m`` from its start when it is longer.
+        spacing and is cropped to ``length_m`` from its start when it is longer
+        (``length_m`` ``None`` or ``inf``: the whole file).
     seed : int
         Seed of a random profile.
+    channel : int, optional
+        Channel (0-based) of a measured ERD file; default the first. Refused for generated
+        profiles.
 
     Returns
     -------
@@ -76,6 +85,10 @@ def from_spec(spec: str, *, length_m: float, dx_m: float, seed: int = 0) -> Prof
     """
     s = str(spec).strip()
     key = s.lower()
+    if channel is not None and spec_kind(s) != "measured":
+        raise InputError(
+            f"profile spec '{s}': channel = {channel!r} applies only to a measured profile file"
+        )
     if key in _PAPER:
         path = dataset("roads", _PAPER[key])
         return random_profile(
@@ -108,9 +121,30 @@ def from_spec(spec: str, *, length_m: float, dx_m: float, seed: int = 0) -> Prof
         return random_profile(
             load_psd(p), length_m=length_m, dx_m=dx_m, seed=seed, spec=p.stem, source=str(p)
         )
+    if p.is_dir():
+        raise InputError(f"profile spec '{s}' is a directory; allowed: {SPEC_HELP}")
     if p.is_file():
-        prof = read_profile(p)
-        if length_m is not None and length_m < prof.length_m:
-            prof = prof.segment(prof.x0_m, prof.x0_m + float(length_m))
+        crop = _crop_length(s, length_m)
+        prof = read_profile(p, channel=0 if channel is None else channel)
+        if crop is not None and crop < prof.length_m:
+            prof = prof.segment(prof.x0_m, prof.x0_m + crop)
         return prof
     raise InputError(f"profile spec '{s}' is unknown and is not a file; allowed: {SPEC_HELP}")
+
+
+def _crop_length(spec: str, length_m: float | None) -> float | None:
+    """``length_m`` for cropping a measured profile: ``None`` for the whole file."""
+    if length_m is None:
+        return None
+    try:
+        v = float(length_m)
+    except (TypeError, ValueError):
+        v = math.nan
+    if v == math.inf:
+        return None
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(
+            f"profile spec '{spec}': length_m (--length-m) = {length_m!r}; allowed: a number "
+            "> 0 (crops the measured profile from its start), or none for the whole file"
+        )
+    return v

@@ -145,8 +145,26 @@ def load_vehicle(path: str | Path) -> Vehicle:
     raw = doc["elements"]
     if not isinstance(raw, list) or not raw:
         raise InputError(f"{where}: 'elements' must be an array of tables ([[elements]])")
+    levellers = [
+        t["name"]
+        for t in raw
+        if isinstance(t, dict) and t.get("type") == "leveller" and isinstance(t.get("name"), str)
+    ]
+    taken = {"ground", *bodies, *axles}
+    for i, lname in enumerate(levellers):
+        if lname in taken or lname in levellers[:i]:
+            raise InputError(
+                f"{where}: leveller name {lname!r} is already used (by a body, axle, "
+                f"leveller or 'ground'); allowed: unique names"
+            )
     elements = [
-        parse_element(t, where=f"{where}: elements[{i}]", bodies=set(bodies))
+        parse_element(
+            t,
+            where=f"{where}: elements[{i}]",
+            bodies=set(bodies),
+            axles=tuple(axles),
+            levellers=set(levellers),
+        )
         for i, t in enumerate(raw)
     ]
     sys, tyres = _assemble(bodies, axles, elements, where=where)

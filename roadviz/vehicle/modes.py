@@ -10,9 +10,22 @@ static state (§4.3):
 * an air spring by its tangent stiffness ``n p_abs A^2 / V`` at the static pressure;
 * a tyre by its spring and damper, always in contact.
 
-Eigenvalues of the first-order system come from :func:`scipy.linalg.eig`. For a pair
-``lambda = -alpha +- i omega`` the natural frequency is ``omega_n = sqrt(omega^2 + alpha^2)``
-and the damping ratio ``zeta = alpha / omega_n`` (Table 1, notes 1 and 2).
+Eigenvalues of the first-order system (:func:`state_matrix`) come from
+:func:`scipy.linalg.eig`. For a pair ``lambda = -alpha +- i omega`` the natural frequency is
+``omega_n = sqrt(omega^2 + alpha^2)`` and the damping ratio ``zeta = alpha / omega_n``
+(Table 1, notes 1 and 2). A real eigenvalue ``-alpha`` is not a vibration: it is reported
+as *overdamped*, with its decay rate ``alpha`` (1/s) and no frequency or damping ratio.
+
+Limitation (one linearisation frequency for all modes): the leaf springs are linearised
+at the single frequency of ``[linearisation]`` (18 Hz for ``tandem-leaf``, the axle-hop
+mode). Interleaf friction is rate-independent, so the loop energy ``W`` does not depend
+on frequency and ``c_eq = W / (pi w A^2)`` falls as ``1 / w``: modes below that frequency
+get too little leaf-spring damping. For ``tandem-leaf``, linearising each mode at its own
+frequency (iterated to consistency) leaves the 18.0 Hz and 9.8 Hz modes unchanged (the
+first is at the linearisation frequency, in the second the leveller keeps the leaf
+springs undeflected) but raises the 2.3 Hz mode's damping ratio from 0.03 to about 0.09
+and the 1.7 Hz pitch mode's from 0.03 to about 0.04. Table 1 is reproduced with the single
+frequency; the time simulation does not linearise and is not affected.
 """
 
 from __future__ import annotations
@@ -32,25 +45,35 @@ class Mode:
     Attributes
     ----------
     frequency_hz : float
-        ``omega_n / 2 pi``.
+        ``omega_n / 2 pi``; NaN for an overdamped (real) eigenvalue.
     damping_ratio : float
-        ``zeta = alpha / omega_n``.
+        ``zeta = alpha / omega_n``; NaN for an overdamped eigenvalue.
     description : str
         Which bodies move, in or out of phase.
     shape : ndarray of complex, `[n_q]`
         Eigenvector on the coordinates (``Vehicle.system.labels``), largest entry 1.
+    overdamped : bool
+        True for a real eigenvalue ``-alpha`` (no oscillation).
+    decay_rate_per_s : float
+        ``alpha = -Re(lambda)`` (1/s), for every eigenvalue.
     """
 
     frequency_hz: float
     damping_ratio: float
     description: str
     shape: np.ndarray
+    overdamped: bool = False
+    decay_rate_per_s: float = 0.0
 
     def as_dict(self) -> dict:
+        """``frequency_hz``, ``damping_ratio`` (both None when overdamped), ``description``,
+        ``overdamped`` and ``decay_rate_per_s``."""
         return {
-            "frequency_hz": self.frequency_hz,
-            "damping_ratio": self.damping_ratio,
+            "frequency_hz": None if self.overdamped else self.frequency_hz,
+            "damping_ratio": None if self.overdamped else self.damping_ratio,
             "description": self.description,
+            "overdamped": self.overdamped,
+            "decay_rate_per_s": self.decay_rate_per_s,
         }
 
 
@@ -105,36 +128,63 @@ def wheel_force_response(vehicle, omega_rad_s: float, delays_s) -> np.ndarray:
     return ktc * (r - z[sys.tyre_q])
 
 
-def modes(vehicle) -> list[Mode]:
-    """Natural modes of the linearised vehicle, highest frequency first (§4.3, Table 1).
-
-    Oscillatory modes give one entry per complex pair; an overdamped (real) eigenvalue
-    ``-alpha`` gives ``frequency_hz = alpha / 2 pi`` and ``damping_ratio = 1``.
-    """
+def state_matrix(vehicle) -> np.ndarray:
+    """First-order system matrix ``A`` `[2 n_q, 2 n_q]` of the linearised vehicle,
+    ``d/dt [q; q'] = A [q; q'] + [0; M^-1 f]``, whose eigenvalues :func:`modes` reports."""
     m, c, k = linear_matrices(vehicle)
     n = m.shape[0]
     minv = np.diag(1.0 / np.diag(m))
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ k, -minv @ c]])
-    lam, vec = scipy.linalg.eig(a)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ k, -minv @ c]])
+
+
+def modes(vehicle) -> list[Mode]:
+    """Natural modes of the linearised vehicle (§4.3, Table 1).
+
+    Oscillatory modes give one entry per complex pair, highest frequency first; they are
+    followed by the overdamped (real) eigenvalues ``-alpha``, fastest decay first, each
+    with ``overdamped = True``, its ``decay_rate_per_s`` and NaN frequency and damping.
+    """
+    n = vehicle.system.n_q
+    lam, vec = scipy.linalg.eig(state_matrix(vehicle))
     out = []
     for j in range(lam.size):
         ev = lam[j]
-        if ev.imag < -1e-9 * abs(ev):
+        real = abs(ev.imag) <= 1e-9 * abs(ev)
+        if not real and ev.imag < 0:
             continue
-        wn = abs(ev)
-        zeta = -ev.real / wn if wn > 0 else 1.0
         shape = vec[:n, j]
         shape = shape / shape[np.argmax(np.abs(shape))]
+        wn = abs(ev)
+        words = describe(vehicle, shape)
         out.append(
             Mode(
-                frequency_hz=float(wn / (2 * np.pi)),
-                damping_ratio=float(zeta),
-                description=describe(vehicle, shape),
+                frequency_hz=float("nan") if real else float(wn / (2 * np.pi)),
+                damping_ratio=float("nan") if real else float(-ev.real / wn),
+                description=f"Overdamped: {words[0].lower()}{words[1:]}" if real else words,
                 shape=shape,
+                overdamped=bool(real),
+                decay_rate_per_s=float(-ev.real),
             )
         )
-    out.sort(key=lambda md: -md.frequency_hz)
+    out.sort(
+        key=lambda md: (md.overdamped, -(md.decay_rate_per_s if md.overdamped else md.frequency_hz))
+    )
     return out
+
+
+def linearisation_note(vehicle) -> str:
+    """One line stating how the vehicle's hysteretic springs were linearised and the
+    limitation of a single linearisation frequency (see the module docstring); empty for
+    a vehicle without leaf springs."""
+    if not vehicle.system.n_ch:
+        return ""
+    lin = vehicle.linearisation
+    return (
+        f"note: leaf springs linearised at one amplitude and frequency for all modes "
+        f"({lin['amplitude_m'] * 1e3:g} mm, {lin['frequency_hz']:g} Hz); friction "
+        f"hysteresis is rate-independent, so modes below {lin['frequency_hz']:g} Hz get "
+        f"too little leaf damping (c_eq = W / (pi w A^2) taken at the higher w)"
+    )
 
 
 def describe(vehicle, shape: np.ndarray, *, threshold: float = 0.2) -> str:
