@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
+import scipy.linalg
 
 from roadviz.road import sinusoid
 from roadviz.vehicle import default_vehicle, load_vehicle, simulate, vehicle_path
 from roadviz.vehicle.leaf import describing_function, force_path, tangent_stiffness
-from roadviz.vehicle.modes import wheel_force_response
+from roadviz.vehicle.modes import linear_matrices, state_matrix, wheel_force_response
 
 TABLE1 = [
     (18.0, 0.28, ("axles bouncing in phase", "sprung mass stationary")),
@@ -99,15 +102,104 @@ def test_linear_quarter_car_against_closed_form(f_hz):
     np.testing.assert_allclose([a, b], [amp * hc.real, amp * hc.imag], atol=2e-3 * amp * abs(h))
 
 
+def _modal_wheel_force_response(vehicle, omega, delays_s):
+    """Tyre-force amplitudes `[n_axles]` by modal superposition from the eigen-analysis:
+    ``X(i w) = sum_r phi_r psi_r^T b / (i w - lambda_r)`` with the right and left
+    eigenvectors of the state matrix (``psi_r^T phi_r = 1``) and ``b = [0; M^-1 f]``."""
+    a = state_matrix(vehicle)
+    lam, left, right = scipy.linalg.eig(a, left=True, right=True)
+    m, _, _ = linear_matrices(vehicle)
+    sys = vehicle.system
+    n = sys.n_q
+    r = np.exp(-1j * omega * np.asarray(delays_s, dtype=float))
+    ktc = sys.tyre_k + 1j * omega * sys.tyre_c
+    f = np.zeros(n, dtype=complex)
+    np.add.at(f, sys.tyre_q, ktc * r)
+    b = np.concatenate([np.zeros(n), f / np.diag(m)])
+    x = np.zeros(2 * n, dtype=complex)
+    for j in range(lam.size):
+        psi = left[:, j].conj()
+        psi = psi / (psi @ right[:, j])
+        x += right[:, j] * (psi @ b) / (1j * omega - lam[j])
+    return ktc * (r - x[sys.tyre_q]), lam
+
+
 @pytest.mark.parametrize("f_hz", [2.3, 6.0, 9.8, 18.0])
-def test_linearised_tandem_against_its_frequency_response(f_hz):
+def test_linearised_tandem_against_its_eigen_analysis(f_hz):
+    """Small sine inputs: the time simulation of the linearised tandem against the modal
+    superposition of its eigenvectors (the eigen-analysis that gives its modes), and that
+    against a direct solve of ``(K - w^2 M + i w C) z = f``."""
     v = default_vehicle().linearised()
     assert v.system.n_ch == 0
     sim, lam, env = _sine_run(v, f_hz, amp=5e-4, duration_s=16.0)
     w = 2 * np.pi * f_hz
     delays = -(sim.x_ref0_m + v.axle_offsets_m) / 20.0
-    h = wheel_force_response(v, w, delays)
+    h_modal, eig = _modal_wheel_force_response(v, w, delays)
+    # the modes reported are these eigenvalues
+    osc = eig[eig.imag > 0]
+    got = sorted(md.frequency_hz for md in v.modes())
+    np.testing.assert_allclose(got, sorted(np.abs(osc) / (2 * np.pi)), rtol=1e-10)
+    np.testing.assert_allclose(h_modal, wheel_force_response(v, w, delays), rtol=1e-8)
     for i in range(v.n_axles):
         a, b = _steady_fit(sim, w, i, 4.0)
-        expect = 5e-4 * env[i] * h[i]
+        expect = 5e-4 * env[i] * h_modal[i]
         assert abs((a + 1j * b) - expect) <= 5e-3 * abs(expect)
+
+
+def test_antiphase_mode_is_the_axles_on_their_tyres():
+    """With equal arms, equal axles and equal tyres the leveller turns so that the channel
+    deflection ``d_c`` stays zero when the axles bounce in antiphase: the leaf springs and
+    the sprung mass stay still and each axle vibrates on its tyre alone, so this mode is
+    exactly ``sqrt(k_t / m_u) / 2 pi`` with ``zeta = c_t / (2 sqrt(k_t m_u))`` (checked
+    here to round-off, not assumed)."""
+    full = default_vehicle()
+    sys = full.system
+    mu = sys.mass[sys.tyre_q]
+    assert mu[0] == mu[1] and sys.tyre_k[0] == sys.tyre_k[1] and sys.tyre_c[0] == sys.tyre_c[1]
+    kt, ct, m_u = sys.tyre_k[0], sys.tyre_c[0], mu[0]
+    mode = min(full.modes(), key=lambda md: abs(md.frequency_hz - 9.8))
+    assert mode.frequency_hz == pytest.approx(np.sqrt(kt / m_u) / (2 * np.pi), rel=1e-9)
+    assert mode.damping_ratio == pytest.approx(ct / (2 * np.sqrt(kt * m_u)), rel=1e-9)
+    shape = mode.shape
+    body = [i for i, lab in enumerate(sys.labels) if lab.startswith("sprung_mass")]
+    assert np.abs(shape[body]).max() < 1e-9
+    assert shape[sys.tyre_q[0]] == pytest.approx(-shape[sys.tyre_q[1]], rel=1e-9)
+    # the leaf-spring channel is undeflected: no leaf force, whatever its linearisation
+    assert abs(sys.ch_d[0] @ shape) < 1e-9
+    # so the frequency and damping ratio do not depend on the leaf linearisation at all
+    other = replace(full, linearisation={"amplitude_m": 1e-3, "frequency_hz": 3.0})
+    again = min(other.modes(), key=lambda md: abs(md.frequency_hz - 9.8))
+    assert again.frequency_hz == pytest.approx(mode.frequency_hz, rel=1e-9)
+    assert again.damping_ratio == pytest.approx(mode.damping_ratio, rel=1e-9)
+
+
+def test_overdamped_eigenvalues_are_reported_as_such(tmp_path):
+    """A quarter car with a very stiff damper has real eigenvalues: they are listed after
+    the oscillatory modes as overdamped, with their decay rate, not as modes with zeta 1."""
+    text = vehicle_path("quarter-car").read_text().replace("value = 25.0e3", "value = 400.0e3")
+    p = tmp_path / "overdamped.toml"
+    p.write_text(text)
+    v = load_vehicle(p)
+    modes = v.modes()
+    lam = scipy.linalg.eigvals(state_matrix(v))
+    real = np.sort(-lam[np.abs(lam.imag) < 1e-9 * np.abs(lam)].real)[::-1]
+    over = [md for md in modes if md.overdamped]
+    assert real.size >= 1 and len(over) == real.size
+    assert modes[-len(over) :] == over  # listed last
+    np.testing.assert_allclose([md.decay_rate_per_s for md in over], real, rtol=1e-9)
+    for md in over:
+        assert np.isnan(md.frequency_hz) and np.isnan(md.damping_ratio)
+        assert md.description.startswith("Overdamped")
+        d = md.as_dict()
+        assert d["overdamped"] is True and d["frequency_hz"] is None and d["damping_ratio"] is None
+    for md in modes:
+        if not md.overdamped:
+            assert 0 < md.damping_ratio < 1
+
+
+def test_linearisation_bounds_guard_the_modes_too():
+    from roadviz.errors import InputError
+
+    v = replace(default_vehicle(), linearisation={"amplitude_m": 2.5e-3, "frequency_hz": 500.0})
+    with pytest.raises(InputError, match="frequency_hz = 500; allowed: 0.1 to 100"):
+        v.modes()

@@ -18,6 +18,7 @@ from roadviz.vehicle import (
     simulate_many,
     vehicle_path,
 )
+from roadviz.vehicle.leaf import describing_function
 from roadviz.vehicle.simulate import initial_state, integrate, make_rhs, prepare
 from roadviz.vehicle.statics import static_stiffness
 
@@ -139,8 +140,7 @@ def test_free_vibration_conserves_energy(tmp_path):
     assert drift1 / drift2 > 16.0  # at least fourth order
 
 
-def test_hysteresis_loop_dissipates_its_area(tmp_path):
-    text = """
+LEAF_QUARTER_CAR = """
 name = "leaf quarter car"
 [linearisation]
 amplitude_m = { value = 2.5e-3, unit = "m", source = "test" }
@@ -155,7 +155,7 @@ x_m = { value = 0.0, unit = "m", source = "test" }
 type = "tyre"
 axle = "axle"
 stiffness_n_per_m = { value = 1.52e6, unit = "N/m", source = "test" }
-damping_n_s_per_m = { value = 0.0, unit = "N s/m", source = "test" }
+damping_n_s_per_m = { value = 1.5e4, unit = "N s/m", source = "test: damps the axle hop so that each loop is a simple two-branch cycle" }
 contact_length_m = { value = 0.0, unit = "m", source = "test" }
 contact_area_m2 = { value = 0.06, unit = "m^2", source = "test" }
 [[elements]]
@@ -169,33 +169,122 @@ upper_stiffness_n_per_m = { value = 0.74e6, unit = "N/m", source = "test" }
 lower_stiffness_n_per_m = { value = 0.52e6, unit = "N/m", source = "test" }
 beta_m = { value = 1.25e-3, unit = "m", source = "test" }
 """
+
+
+def _branch(d0, d1, f0, k, beta):
+    """Exact Fancher branch from (d0, f0) to d1 (monotone) towards the envelope k d:
+    ``F(d) = k d + (f0 - k d0) exp(-|d - d0| / beta)``. Returns F(d1) and the work
+    ``int_d0^d1 F dd`` in closed form."""
+    e = np.exp(-abs(d1 - d0) / beta)
+    g = f0 - k * d0
+    return k * d1 + g * e, 0.5 * k * (d1**2 - d0**2) + np.sign(d1 - d0) * g * beta * (1 - e)
+
+
+def _steady_loop_area(k_up, k_lo, beta, d_a, d_b):
+    """Closed-form area of the steady Fancher loop between deflections d_a < d_b.
+
+    Loading from (d_a, F_a) relaxes towards k_up d, unloading from (d_b, F_b) towards
+    k_lo d, each over the length beta. With E = exp(-(d_b - d_a) / beta),
+    g = F_a - k_up d_a and h = F_b - k_lo d_b, the loop closes when
+    h = (k_up - k_lo) d_b + E g and g = (k_lo - k_up) d_a + E h, so
+    g = (k_up - k_lo) (E d_b - d_a) / (1 - E^2). The area is the loading integral less
+    the unloading one: (k_up - k_lo) (d_b^2 - d_a^2) / 2 + beta (1 - E) (g - h).
+    """
+    dk = k_up - k_lo
+    e = np.exp(-(d_b - d_a) / beta)
+    g = dk * (e * d_b - d_a) / (1 - e**2)
+    h = dk * d_b + e * g
+    return 0.5 * dk * (d_b**2 - d_a**2) + beta * (1 - e) * (g - h)
+
+
+@pytest.mark.parametrize("ratio", [0.25, 1.0, 4.0])
+def test_fancher_loop_area_closed_form(ratio):
+    """The law's steady loop over a symmetric cycle d_s +- A against its closed form for a
+    finite beta (beta = ratio * A): the describing function's loop energy, and the loop
+    traced by the branch formula, whose end force must return to its start."""
+    ku, kl, ds, amp = 0.74e6, 0.52e6, 0.075, 2.5e-3
+    beta = ratio * amp
+    area = _steady_loop_area(ku, kl, beta, ds - amp, ds + amp)
+    assert 0 < area < (ku - kl) * 2 * amp * ds  # inside the envelope parallelogram
+    _, w = describing_function(ku, kl, beta, ds, amp)
+    assert w == pytest.approx(area, rel=1e-5)
+    # start anywhere between the envelopes: after a few cycles the loop is the steady one
+    f = 0.63e6 * (ds - amp)
+    works = []
+    for _ in range(40):
+        fb, w_up = _branch(ds - amp, ds + amp, f, ku, beta)
+        f, w_down = _branch(ds + amp, ds - amp, fb, kl, beta)
+        works.append(w_up + w_down)
+    assert works[-1] == pytest.approx(area, rel=1e-9)
+
+
+def test_every_hysteresis_loop_dissipates_the_closed_form_work(tmp_path):
+    """A leaf-spring quarter car on a 2.5 Hz sine road for 24 cycles. For every cycle, the
+    work the road puts in, less the change of mechanical energy and the tyre damper's
+    dissipation, is what the leaf spring absorbed; it must equal the closed-form Fancher
+    work along that cycle's deflection history (the simulated leaf force must equal the
+    closed-form one too). Once the loops have closed, each is a simple two-branch cycle and
+    dissipates the closed-form steady loop area of its own deflection range."""
     p = tmp_path / "leafqc.toml"
-    p.write_text(text)
+    p.write_text(LEAF_QUARTER_CAR)
     v = load_vehicle(p)
     sys, st = v.system, v.statics
-    speed, f_hz = 20.0, 3.0
+    ku, kl, beta = sys.ch_k_up[0], sys.ch_k_lo[0], sys.ch_beta[0]
+    kt, ct, it = sys.tyre_k[0], sys.tyre_c[0], sys.tyre_q[0]
+    speed, f_hz, n_cycles = 20.0, 2.5, 24  # a period of exactly 800 steps
     lam = speed / f_hz
-    prof = sinusoid(length_m=speed * 8.0, dx_m=0.002, amplitude_m=4e-3, wavelength_m=lam)
+    prof = sinusoid(
+        length_m=speed * (n_cycles + 0.5) / f_hz, dx_m=0.002, amplitude_m=4e-3, wavelength_m=lam
+    )
     run = prepare(v, prof, [speed], dt_s=5e-4)
     dp, states = integrate(v, run, record_states=True)
-    n_per = int(round(1.0 / f_hz / run.h))
-    sl = slice(states.shape[0] - 1 - n_per, states.shape[0])
-    y = states[sl, :, 0]
-    t = run.h * np.arange(states.shape[0])[sl]
-    x = run.x_ref0 + speed * t
-    rdot = speed * run.road.enveloped(x, 0.0)[1]
-    tyre = dp[sl, 0, 0] + st.wheel_n[0]
-    w_in = np.trapezoid(tyre * rdot, t)
+    y = states[:, :, 0]
+    t = run.h * np.arange(y.shape[0])
+    r, slope = run.road.enveloped(run.x_ref0 + speed * t, 0.0)
+    rdot = speed * slope
+    tyre = dp[:, 0, 0] + st.wheel_n[0]
+    assert tyre.min() > 0  # no lift-off
     q, qd, force = y[:, : sys.n_q], y[:, sys.n_q : 2 * sys.n_q], y[:, 2 * sys.n_q]
     defl = st.ch_deflection_m[0] + q @ sys.ch_d[0]
-    mech = 0.5 * (qd**2) @ sys.mass - q @ sys.gravity_n + tyre**2 / (2 * sys.tyre_k[0])
-    work_leaf = np.trapezoid(force, defl)
-    xs, ys = defl - defl.mean(), force - force.mean()
-    area = 0.5 * abs(np.sum(xs * np.roll(ys, -1) - np.roll(xs, -1) * ys))  # closed polygon
-    assert abs(defl[-1] - defl[0]) < 0.02 * np.ptp(defl)  # a closed loop
-    assert area > 10.0
-    assert w_in - (mech[-1] - mech[0]) == pytest.approx(work_leaf, rel=3e-3)
-    assert work_leaf == pytest.approx(area, rel=1e-2)
+    spring = st.wheel_n[0] + kt * (r - q[:, it])
+    mech = 0.5 * (qd**2) @ sys.mass - q @ sys.gravity_n + spring**2 / (2 * kt)
+
+    def cumulative(power):
+        return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * run.h)])
+
+    absorbed = cumulative(tyre * rdot) - (mech - mech[0]) - cumulative(ct * (rdot - qd[:, it]) ** 2)
+    # closed-form force and work along the deflection history, from the static state
+    f_cf = np.empty_like(defl)
+    w_cf = np.zeros_like(defl)
+    f_cf[0] = st.ch_force_n[0]
+    for i in range(1, defl.size):
+        k = ku if defl[i] >= defl[i - 1] else kl
+        f_cf[i], dw = _branch(defl[i - 1], defl[i], f_cf[i - 1], k, beta)
+        w_cf[i] = w_cf[i - 1] + dw
+    np.testing.assert_allclose(force, f_cf, atol=1e-4 * np.ptp(f_cf))
+    n_per = int(round(1.0 / f_hz / run.h))
+    starts = np.arange(0, defl.size - n_per, n_per)
+    assert starts.size >= n_cycles - 1
+    last = defl[starts[-1] : starts[-1] + n_per + 1]
+    scale = _steady_loop_area(ku, kl, beta, last.min(), last.max())
+    assert scale > 10.0
+    closed = []
+    for i0 in starts:
+        i1 = i0 + n_per
+        w_sim = absorbed[i1] - absorbed[i0]
+        w_exact = w_cf[i1] - w_cf[i0]
+        # every cycle, closed or not (the first ones store energy as the loop forms)
+        assert abs(w_sim - w_exact) <= 1e-4 * scale
+        seg = defl[i0 : i1 + 1]
+        if abs(seg[-1] - seg[0]) < 1e-4 * np.ptp(seg):
+            closed.append((w_sim, w_exact, seg))
+    assert len(closed) >= n_cycles // 2  # most loops closed
+    for w_sim, w_exact, seg in closed:
+        step = np.sign(np.diff(seg))
+        assert np.count_nonzero(step[1:] != step[:-1]) == 2  # one loading, one unloading
+        area = _steady_loop_area(ku, kl, beta, seg.min(), seg.max())
+        assert w_exact == pytest.approx(area, rel=1e-3)
+        assert w_sim == pytest.approx(area, rel=1e-3)
 
 
 def test_liftoff_on_a_large_step(tandem):
@@ -224,16 +313,33 @@ def test_liftoff_on_a_large_step(tandem):
 
 
 def test_dlc_in_measured_range_and_rising_with_speed_and_roughness(tandem):
-    speeds = [10.0, 20.0, 30.0]
+    """DLCs over the paper's 5-40 m/s sweep (§5) on profiles 1 and 2 (300 m, seed 11).
+
+    The issue's targets: DLCs "in the range measured on real vehicles, about 0.05-0.3",
+    rising with speed and with roughness. Asserted: every DLC below 0.3; on profile 1
+    ("good") every DLC above 0.05; on profile 2 ("very good") above 0.05 from 20 m/s. The
+    model does NOT meet the 0.05 floor on profile 2 at 5-15 m/s: there it gives about
+    0.04-0.05 (a very smooth road at low speed), which is asserted as measured (0.03 to
+    0.05), not widened silently. The trend: Spearman rank correlation of DLC with speed
+    > 0.9 for each axle and profile, and profile 1 above profile 2 at every speed.
+    """
+    from scipy.stats import spearmanr
+
+    speeds = np.arange(5.0, 40.5, 5.0)
     dlc = {}
     for spec in ("paper-1", "paper-2"):
         prof = from_spec(spec, length_m=300.0, dx_m=0.05, seed=11)
         dlc[spec] = np.array([s.dlc() for s in simulate_many(tandem, prof, speeds, dt_s=0.01)])
-    assert np.all((dlc["paper-1"] > 0.05) & (dlc["paper-1"] < 0.3))
-    assert np.all((dlc["paper-2"] > 0.02) & (dlc["paper-2"] < 0.3))
-    assert np.all(dlc["paper-1"] > dlc["paper-2"])
+    good, very_good = dlc["paper-1"], dlc["paper-2"]
+    assert np.all((good > 0.05) & (good < 0.3))
+    fast = speeds >= 20.0
+    assert np.all((very_good[fast] > 0.05) & (very_good[fast] < 0.3))
+    # the documented shortfall: very good road, low speed
+    assert np.all((very_good[~fast] > 0.03) & (very_good[~fast] < 0.05))
+    assert np.all(good > very_good)
     for d in dlc.values():
-        assert np.all(d[-1] > d[0])
+        for axle in range(d.shape[1]):
+            assert spearmanr(speeds, d[:, axle]).statistic > 0.9
 
 
 def test_air_tandem_is_road_friendlier(tandem):
@@ -259,16 +365,28 @@ def test_profile_too_short(tandem):
         simulate(tandem, flat(length_m=1.0, dx_m=0.1), 10.0, dt_s=0.01)
 
 
-def test_envelope_is_the_contact_patch_mean():
+def test_road_input_is_the_shared_envelopment():
+    """The tyre input is :func:`roadviz.road.envelope` (one definition of envelopment,
+    re-exported as ``roadviz.vehicle.envelope``), interpolated with a continuous slope."""
+    from roadviz import road
+    from roadviz.vehicle.simulate import _Road
+
+    assert envelope is road.envelope
     dx, lam, L = 0.01, 1.0, 0.2
     x = dx * np.arange(2001)
-    e = envelope(np.sin(2 * np.pi * x / lam), dx, L)
+    z = np.sin(2 * np.pi * x / lam) + 3.0
+    e = envelope(z, dx, L)
     inner = (x > 0.2) & (x < 19.8)
     gain = np.sin(np.pi * L / lam) / (np.pi * L / lam)
-    np.testing.assert_allclose(e[inner], gain * np.sin(2 * np.pi * x[inner] / lam), atol=1e-3)
+    np.testing.assert_allclose(e[inner] - 3.0, gain * np.sin(2 * np.pi * x[inner] / lam), atol=1e-3)
+    rd = _Road(SimpleNamespace(x0_m=0.0, dx_m=dx, z_m=z))
+    r, slope = rd.enveloped(x, L)
+    np.testing.assert_allclose(r + rd.ref, e, rtol=0, atol=1e-12)
+    exact_slope = gain * 2 * np.pi / lam * np.cos(2 * np.pi * x / lam)
+    np.testing.assert_allclose(slope[inner], exact_slope[inner], atol=2e-3 * exact_slope.max())
+    # between grid points: continuous, the elevation linear, the slope its interpolant
+    xm = x[:-1] + 0.3 * dx
+    rm, sm = rd.enveloped(xm, L)
+    np.testing.assert_allclose(rm + rd.ref, 0.7 * e[:-1] + 0.3 * e[1:], atol=1e-12)
+    np.testing.assert_allclose(sm, 0.7 * slope[:-1] + 0.3 * slope[1:], atol=1e-9)
     np.testing.assert_allclose(envelope(np.full(50, 3.0), 0.1, 0.4), 3.0)
-    z = np.where(x >= 5.0, 1.0, 0.0)
-    ramp = envelope(z, dx, L)
-    np.testing.assert_allclose(
-        ramp[np.abs(x - 5.0) < 0.05], 0.5 + (x[np.abs(x - 5.0) < 0.05] - 5.0) / L, atol=0.03
-    )

@@ -2,7 +2,7 @@
 
 >>> from roadviz.vehicle import default_vehicle
 >>> v = default_vehicle()
->>> v.n_axles, round(v.axle_offsets_m[0] - v.axle_offsets_m[1], 2)
+>>> v.n_axles, round(float(v.axle_offsets_m[0] - v.axle_offsets_m[1]), 2)
 (2, 1.4)
 """
 

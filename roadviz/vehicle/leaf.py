@@ -13,8 +13,8 @@ exactly over any monotone increment, ``F1 = env(d1) + (F0 - env(d0)) exp(-|d1 - 
 which :func:`force_path` uses. With ``k_up == k_lo`` and ``F = k d`` the spring is linear.
 
 Linearisation (§4.3, "equivalent linear springs and dashpots"): :func:`describing_function`
-drives the spring through ``d = d_s + A sin(theta)`` about its static state on the mid line
-``(k_up + k_lo) / 2 * d`` and returns the first-harmonic (describing-function) stiffness and
+drives the spring round its steady loop ``d = d_s + A sin(theta)`` about its static
+deflection and returns the first-harmonic (describing-function) stiffness and
 the energy of one steady loop; the equivalent viscous dashpot at circular frequency ``w`` is
 ``c_eq = W / (pi w A^2)`` (equal energy per cycle).
 """
@@ -57,8 +57,24 @@ def force_path(deflection_m, force0_n, k_up, k_lo, beta_m):
     return out
 
 
+def steady_loop_start(k_up, k_lo, beta_m, d_lo, d_hi):
+    """Force at the lower turning point ``d_lo`` of the steady loop between ``d_lo`` and
+    ``d_hi`` (closed form).
+
+    Loading from ``(d_lo, F_lo)`` relaxes towards ``k_up d`` and unloading from
+    ``(d_hi, F_hi)`` towards ``k_lo d``; with ``E = exp(-(d_hi - d_lo) / beta)`` the loop
+    closes when ``F_lo - k_up d_lo = (k_up - k_lo) (E d_hi - d_lo) / (1 - E^2)``.
+    """
+    e = np.exp(-(d_hi - d_lo) / beta_m)
+    return k_up * d_lo + (k_up - k_lo) * (e * d_hi - d_lo) / (1.0 - e * e)
+
+
 def describing_function(k_up, k_lo, beta_m, static_deflection_m, amplitude_m, *, n=2000):
     """Equivalent stiffness and loop energy at a deflection amplitude (§4.3).
+
+    The spring is taken round its steady loop ``d = d_s + A sin(theta)`` (started at the
+    loop's lower turning point with the closed-form force of :func:`steady_loop_start`,
+    so no start-up cycles are needed whatever ``beta / A``), sampled at ``n`` points.
 
     Parameters
     ----------
@@ -67,7 +83,7 @@ def describing_function(k_up, k_lo, beta_m, static_deflection_m, amplitude_m, *,
     beta_m : float
         Relaxation length (m).
     static_deflection_m : float
-        Deflection at the static state; the static force is on the mid line.
+        Deflection at the static state ``d_s``.
     amplitude_m : float
         Amplitude ``A`` of the sinusoidal deflection (m).
 
@@ -78,11 +94,12 @@ def describing_function(k_up, k_lo, beta_m, static_deflection_m, amplitude_m, *,
     loop_energy_j : float
         Energy dissipated in one steady cycle (the loop area).
     """
-    theta = np.linspace(0.0, 6.0 * np.pi, 3 * n + 1)
+    theta = np.linspace(-0.5 * np.pi, 1.5 * np.pi, n + 1)
     d = static_deflection_m + amplitude_m * np.sin(theta)
-    f = force_path(d, 0.5 * (k_up + k_lo) * static_deflection_m, k_up, k_lo, beta_m)
-    last = slice(2 * n, 3 * n + 1)
-    th, dd, ff = theta[last], d[last], f[last]
-    k_eq = np.trapezoid(ff * np.sin(th), th) / (np.pi * amplitude_m)
-    energy = np.trapezoid(ff, dd)
+    f0 = steady_loop_start(
+        k_up, k_lo, beta_m, static_deflection_m - amplitude_m, static_deflection_m + amplitude_m
+    )
+    f = force_path(d, f0, k_up, k_lo, beta_m)
+    k_eq = np.trapezoid(f * np.sin(theta), theta) / (np.pi * amplitude_m)
+    energy = np.trapezoid(f, d)
     return float(k_eq), float(abs(energy))

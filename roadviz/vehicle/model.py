@@ -4,7 +4,14 @@ A file has ``name``, an optional ``description``, ``[linearisation]`` (amplitude
 frequency at which hysteretic springs are linearised, §4.3), ``[bodies.<name>]``,
 ``[axles.<name>]`` and an ``[[elements]]`` array (:mod:`roadviz.vehicle.elements`).
 Longitudinal positions ``x_m`` are measured from the vehicle's reference point, positive
-in the direction of travel. Unknown keys and element types are refused by name.
+in the direction of travel. Unknown keys and element types are refused by name; a
+missing key is named with the list of required ones; a node naming an unknown body, axle
+or leveller is reported as such.
+
+Units: every parameter must carry ``unit``, and it must be its key's SI unit
+(:data:`roadviz.vehicle.elements.UNITS`, e.g. ``mass_kg`` in ``"kg"``, ``stiffness_n_per_m``
+in ``"N/m"``); nothing is converted, so a mismatch (``unit = "lb"``) or a missing unit is a
+one-line error naming the file, the key, the given unit and the allowed one.
 """
 
 from __future__ import annotations

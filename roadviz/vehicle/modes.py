@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from roadviz.errors import InputError
+from roadviz.vehicle.elements import LINEARISATION_BOUNDS
 from roadviz.vehicle.leaf import describing_function
 
 
@@ -87,6 +89,13 @@ def equivalent_linear(vehicle):
     k_air : ndarray, `[n_air]`
     """
     sys, st = vehicle.system, vehicle.statics
+    for key, (lo, hi) in LINEARISATION_BOUNDS.items():
+        val = vehicle.linearisation[key]
+        if not lo <= val <= hi:
+            raise InputError(
+                f"{vehicle.path or vehicle.name}: linearisation {key} = {val:g}; "
+                f"allowed: {lo:g} to {hi:g}"
+            )
     amp = vehicle.linearisation["amplitude_m"]
     w = 2.0 * np.pi * vehicle.linearisation["frequency_hz"]
     k_eq, c_eq = np.zeros(sys.n_ch), np.zeros(sys.n_ch)

@@ -1,7 +1,8 @@
 """Time simulation of the wheel forces (§4.1, §5): a vehicle at constant speed on a road.
 
 Each tyre meets the road profile averaged over its contact length (§4.1, "simple contact
-patch averaging"), at its own delay: axle ``i`` is at ``x_ref0_m + axle_offsets_m[i] + v t``.
+patch averaging", by :func:`roadviz.road.envelope`, roadviz's one definition of
+envelopment), at its own delay: axle ``i`` is at ``x_ref0_m + axle_offsets_m[i] + v t``.
 The run starts in static equilibrium with the rearmost contact patch wholly on the
 profile's start and ends when the leading patch reaches the profile's end.
 
@@ -12,10 +13,16 @@ operation. The right-hand side is the nonlinear model itself: tyres that never p
 force is ``max(0, P_static + k (r - z) + c (r' - z'))`` while the tyre spring is
 compressed, zero while the wheel is in the air), Fancher leaf springs as a rate
 law (:mod:`roadviz.vehicle.leaf`), polytropic air springs and linear elements. The road
-input is the exact moving average of the piecewise-linear profile (and its exact
-derivative), so the inputs are continuous and can be sampled at the Runge–Kutta stages.
-Its accuracy against :func:`scipy.integrate.solve_ivp` at tight tolerance is checked in
-``tests/test_vehicle_simulate.py``.
+inputs are continuous (see :class:`_Road`), so they can be sampled at the Runge–Kutta
+stages.
+
+Why not :func:`scipy.integrate.solve_ivp` (which the issue named): it steps one state
+vector through a Python right-hand side with its own adaptive steps, so the 36 speeds of
+the benchmark would be 36 separate runs with a Python call per stage each; a common fixed
+step lets one numpy call advance every case (``benchmarks/bench_vehicle.py``: all 36 in
+a few seconds). scipy remains the reference: ``tests/test_vehicle_simulate.py`` checks this
+integrator against ``solve_ivp`` (DOP853, ``rtol = atol = 1e-9``) on the full nonlinear
+model on profile 1, with the error falling as the step is halved.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from roadviz.errors import InputError
+from roadviz.road import envelope
 from roadviz.vehicle.statics import static_stiffness
 from roadviz.vehicle.system import P_ATM_PA
 
@@ -97,9 +105,15 @@ class Simulation:
 
 # --- road input ------------------------------------------------------------------------
 class _Road:
-    """A profile's elevation and running integral as continuous functions of ``x``.
+    """A profile's enveloped elevation under each tyre and its slope, as continuous
+    functions of ``x``.
 
-    Outside the profile the road continues level at its end values.
+    Envelopment has one definition in roadviz, :func:`roadviz.road.envelope` (contact-patch
+    averaging, §4.1): it gives the enveloped elevation ``e`` on the profile's grid for each
+    contact length. Between grid points ``r(x)`` is the linear interpolant of ``e`` and the
+    slope ``r'(x)`` the linear interpolant of ``e``'s central differences (one-sided at
+    the ends): both continuous, so that the Runge-Kutta stages can sample them, and
+    ``r'`` equals ``dr/dx`` to ``O(dx^2)``. Outside the profile the road continues level.
     """
 
     def __init__(self, profile):
@@ -110,64 +124,26 @@ class _Road:
         self.x0 = float(profile.x0_m)
         self.n = z.size
         self.x_end = self.x0 + (self.n - 1) * self.dx
-        seg = 0.5 * (self.z[1:] + self.z[:-1]) * self.dx
-        self.cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self._tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
-    def elevation(self, x):
-        u = (x - self.x0) / self.dx
-        i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
-        s = np.clip(u - i, 0.0, 1.0)
-        return self.z[i] + (self.z[i + 1] - self.z[i]) * s
-
-    def integral(self, x):
-        u = (x - self.x0) / self.dx
-        i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
-        s = np.clip(u - i, 0.0, 1.0)
-        zi, dz = self.z[i], self.z[i + 1] - self.z[i]
-        inside = self.cum[i] + self.dx * (zi * s + 0.5 * dz * s * s)
-        before = np.minimum(x - self.x0, 0.0) * self.z[0]
-        after = np.maximum(x - self.x_end, 0.0) * self.z[-1]
-        return inside + before + after
+    def table(self, length_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Enveloped elevation (relative to the first sample) and its slope on the grid."""
+        key = float(length_m)
+        if key not in self._tables:
+            e = envelope(self.z, self.dx, key)
+            self._tables[key] = (e, np.gradient(e, self.dx))
+        return self._tables[key]
 
     def enveloped(self, x, length_m: float):
-        """Moving average over ``length_m`` centred on ``x`` and its slope (exact for the
-        piecewise-linear profile); plain elevation and slope for a zero length."""
-        if length_m <= 1e-9 * self.dx:
-            u = (x - self.x0) / self.dx
-            i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
-            inside = (u >= 0) & (u <= self.n - 1)
-            slope = np.where(inside, (self.z[i + 1] - self.z[i]) / self.dx, 0.0)
-            return self.elevation(x), slope
-        half = 0.5 * length_m
-        r = (self.integral(x + half) - self.integral(x - half)) / length_m
-        slope = (self.elevation(x + half) - self.elevation(x - half)) / length_m
-        return r, slope
-
-
-def envelope(z_m, dx_m: float, contact_length_m: float) -> np.ndarray:
-    """A sampled profile averaged over a tyre contact length (§4.1), on its own grid.
-
-    The exact mean of the linearly interpolated profile over ``[x - L/2, x + L/2]``; the
-    road is taken level beyond its ends.
-
-    Parameters
-    ----------
-    z_m : array_like, `[n]`
-    dx_m, contact_length_m : float
-
-    Returns
-    -------
-    ndarray, `[n]`
-    """
-
-    class _P:
-        pass
-
-    p = _P()
-    p.z_m, p.dx_m, p.x0_m = np.asarray(z_m, dtype=float), float(dx_m), 0.0
-    road = _Road(p)
-    x = dx_m * np.arange(road.n)
-    return road.enveloped(x, float(contact_length_m))[0] + road.ref
+        """Enveloped elevation ``r`` and slope ``dr/dx`` at positions ``x`` (any shape)."""
+        e, slope = self.table(length_m)
+        u = (x - self.x0) / self.dx
+        i = np.clip(np.floor(u), 0, self.n - 2).astype(np.intp)
+        s = np.clip(u - i, 0.0, 1.0)
+        inside = (u >= 0) & (u <= self.n - 1)
+        r = e[i] + (e[i + 1] - e[i]) * s
+        rp = np.where(inside, slope[i] + (slope[i + 1] - slope[i]) * s, 0.0)
+        return r, rp
 
 
 # --- equations of motion ---------------------------------------------------------------
