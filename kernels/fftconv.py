@@ -5,21 +5,23 @@ windows move with the vehicle (``start[k] = s0 + k``, one width ``W``, one row i
 ``base_i`` per axle at the window start), the response at window step ``d`` is one
 convolution over the stations (DESIGN §5)::
 
-    φ(k, d) = Σ_i Σ_j K_i,d[j] p_i[s0 + k + d − j],   K_i,d[j] = K_V[base_i − d, j]
+    φ(k, d) = Δθ Σ_i Σ_j K_i,d[j] p_i[s0 + k + d − j],   K_i,d[j] = K_V[base_i − step·d, j]
 
 the same ``K_V`` row for every station. It is done by overlap-save: blocks of ``M``
 stations, transforms of length ``N`` (a power of two, ``M = N − N0 − W + 2``), the shift
 ``d`` folded into the filter (``c_i,d[(j − d) mod N] = K_i,d[j]``) so that one transform
-of the forces serves every ``d``; axles are summed in the frequency domain, and two
-window steps share one complex inverse transform (``d`` in the real part, ``d + 1`` in
-the imaginary part). ``O(log N)`` work per output instead of ``N0 Na``; exact up to
-rounding.
+of each block's forces serves every ``d``; axles are summed in the frequency domain, and
+two window steps share one complex inverse transform (``d`` in the real part, ``d + 1``
+in the imaginary part). ``O(log N)`` work per output instead of ``2 N0 Na``; exact up to
+rounding (float64: ~1e-15 of the peak).
 
-The transform is an iterative radix-2 FFT (bit-reversed input) run on ``LANES``
-independent sequences at once, the lane index innermost and unrolled, so that the
-compiler emits vector code for every stage. Three ``@ti.kernel`` s, all parallel over
-independent outputs, no atomics (deterministic): the filter spectra, the force spectra,
-and the fused multiply–transform–peak pass. No ``ti.init``, no globals.
+The transform is an iterative radix-4 FFT (radix-2 stages fused in pairs, bit-reversed
+input) run on ``LANES`` independent sequences at once: the buffers hold vectors of
+``LANES`` numbers, so that every operation of every stage is a vector operation. Four
+``@ti.kernel`` s, each parallel over independent outputs, no atomics (deterministic):
+the filter spectra, the force spectra, the multiply–transform–peak pass (the products
+enter its first pass, the peaks leave after its last) and a fold of the partial peaks.
+No ``ti.init``, no globals.
 """
 
 
@@ -40,18 +42,18 @@ SPREAD = 512
 
 @functools.cache
 def _tables(n_fft: int):
-    """Bit reversal and ``e^{+2πi k/N}``, ``k < N/2`` (float64, cast by the caller)."""
+    """Bit reversal and ``e^{+2πi k/N}``, ``k < 3N/4`` (float64, cast by the caller)."""
     bits = n_fft.bit_length() - 1
     rev = np.zeros(n_fft, dtype=np.int32)
     for b in range(bits):
         rev |= ((np.arange(n_fft) >> b) & 1).astype(np.int32) << (bits - 1 - b)
-    ang = 2.0 * np.pi * np.arange(n_fft // 2) / n_fft
+    ang = 2.0 * np.pi * np.arange(3 * n_fft // 4) / n_fft
     tw = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     return rev, tw
 
 
 @functools.cache
-def _kernels(dtype_name: str, n_fft: int):
+def _kernels(dtype_name: str, n_fft: int, n_axles: int):
     real = DTYPES[np.dtype(dtype_name)]
     lanes = LANES[dtype_name]
     vec = ti.types.vector(lanes, real)
@@ -69,55 +71,65 @@ def _kernels(dtype_name: str, n_fft: int):
         return xr * wr - xi * wi, xr * wi + xi * wr
 
     @ti.func
+    def bfly2(x0r, x0i, x1r, x1i):
+        return x0r + x1r, x0i + x1i, x0r - x1r, x0i - x1i
+
+    @ti.func
+    def bfly4(x0r, x0i, x1r, x1i, x2r, x2i, x3r, x3i, w1r, w1i, w2r, w2i, w3r, w3i):
+        """Radix-2 stages ``s`` and ``s + 1`` on points ``a0 + m·2^s``, ``m = 0 .. 3``, as
+        one radix-4 butterfly: ``w2 = e^{+2πi j/2^(s+2)}``, ``w1 = w2²``, ``w3 = w2³``."""
+        br, bi = cmul(x1r, x1i, w1r, w1i)
+        cr, ci = cmul(x2r, x2i, w2r, w2i)
+        dr, di = cmul(x3r, x3i, w3r, w3i)
+        e0r, e0i, e1r, e1i = bfly2(x0r, x0i, br, bi)
+        f0r, f0i, f1r, f1i = bfly2(cr, ci, dr, di)
+        o0r, o0i, o2r, o2i = bfly2(e0r, e0i, f0r, f0i)
+        o1r, o1i, o3r, o3i = bfly2(e1r, e1i, -f1i, f1r)  # ± i·(c − d)
+        return o0r, o0i, o1r, o1i, o2r, o2i, o3r, o3i
+
+    @ti.func
+    def radix4_pass(buf: ti.template(), t, tw: ti.template(), s):
+        """Stages ``s`` and ``s + 1`` of the radix-2 transform of ``buf[at(t, ·, ·)]``."""
+        half = 1 << s
+        for q in range(n_fft // 4):
+            j = q & (half - 1)
+            a0 = ((q >> s) << (s + 2)) + j
+            a1 = a0 + half
+            a2 = a1 + half
+            a3 = a2 + half
+            k2 = j << (bits - 2 - s)
+            k1 = k2 + k2
+            k3 = k1 + k2
+            o0r, o0i, o1r, o1i, o2r, o2i, o3r, o3i = bfly4(
+                buf[at(t, a0, 0)], buf[at(t, a0, 1)], buf[at(t, a1, 0)], buf[at(t, a1, 1)],
+                buf[at(t, a2, 0)], buf[at(t, a2, 1)], buf[at(t, a3, 0)], buf[at(t, a3, 1)],
+                tw[k1, 0], tw[k1, 1], tw[k2, 0], tw[k2, 1], tw[k3, 0], tw[k3, 1],
+            )
+            buf[at(t, a0, 0)] = o0r
+            buf[at(t, a0, 1)] = o0i
+            buf[at(t, a1, 0)] = o1r
+            buf[at(t, a1, 1)] = o1i
+            buf[at(t, a2, 0)] = o2r
+            buf[at(t, a2, 1)] = o2i
+            buf[at(t, a3, 0)] = o3r
+            buf[at(t, a3, 1)] = o3i
+
+    @ti.func
     def transform(buf: ti.template(), t, tw: ti.template()):
-        """In place ``U(z)[n] = Σ_f z[f] e^{+2πi fn/N}`` of ``buf[at(t, :, :)]`` (every lane);
-        the input is in bit-reversed order. Radix-2 stages fused in pairs (radix 4)."""
+        """In place ``U(z)[n] = Σ_f z[f] e^{+2πi fn/N}`` of ``buf[at(t, ·, ·)]`` (every
+        lane); the input is in bit-reversed order. Radix-2 stages fused in pairs (radix 4)."""
         if ti.static(bits % 2 == 1):
             for q in range(half_n):  # stage 0 alone: twiddle 1
                 i0 = 2 * q
-                ar = buf[at(t, i0, 0)]
-                ai = buf[at(t, i0, 1)]
-                br = buf[at(t, i0 + 1, 0)]
-                bi = buf[at(t, i0 + 1, 1)]
-                buf[at(t, i0, 0)] = ar + br
-                buf[at(t, i0, 1)] = ai + bi
-                buf[at(t, i0 + 1, 0)] = ar - br
-                buf[at(t, i0 + 1, 1)] = ai - bi
+                o0r, o0i, o1r, o1i = bfly2(
+                    buf[at(t, i0, 0)], buf[at(t, i0, 1)], buf[at(t, i0 + 1, 0)], buf[at(t, i0 + 1, 1)]
+                )
+                buf[at(t, i0, 0)] = o0r
+                buf[at(t, i0, 1)] = o0i
+                buf[at(t, i0 + 1, 0)] = o1r
+                buf[at(t, i0 + 1, 1)] = o1i
         for ss in range(bits // 2):
-            s = 2 * ss + bits % 2  # stages s and s + 1
-            half = 1 << s
-            for q in range(n_fft // 4):
-                j = q & (half - 1)
-                a0 = ((q >> s) << (s + 2)) + j
-                a1 = a0 + half
-                a2 = a1 + half
-                a3 = a2 + half
-                w1r = tw[j << (bits - 1 - s), 0]
-                w1i = tw[j << (bits - 1 - s), 1]
-                w2r = tw[j << (bits - 2 - s), 0]
-                w2i = tw[j << (bits - 2 - s), 1]
-                b1r, b1i = cmul(buf[at(t, a1, 0)], buf[at(t, a1, 1)], w1r, w1i)
-                b3r, b3i = cmul(buf[at(t, a3, 0)], buf[at(t, a3, 1)], w1r, w1i)
-                x0r = buf[at(t, a0, 0)]
-                x0i = buf[at(t, a0, 1)]
-                x2r = buf[at(t, a2, 0)]
-                x2i = buf[at(t, a2, 1)]
-                c2r, c2i = cmul(x2r + b3r, x2i + b3i, w2r, w2i)
-                # (x2 − b3)·w2·i
-                c3i, c3r = cmul(x2r - b3r, x2i - b3i, w2r, w2i)
-                c3r = -c3r
-                y0r = x0r + b1r
-                y0i = x0i + b1i
-                y1r = x0r - b1r
-                y1i = x0i - b1i
-                buf[at(t, a0, 0)] = y0r + c2r
-                buf[at(t, a0, 1)] = y0i + c2i
-                buf[at(t, a2, 0)] = y0r - c2r
-                buf[at(t, a2, 1)] = y0i - c2i
-                buf[at(t, a1, 0)] = y1r + c3r
-                buf[at(t, a1, 1)] = y1i + c3i
-                buf[at(t, a3, 0)] = y1r - c3r
-                buf[at(t, a3, 1)] = y1i - c3i
+            radix4_pass(buf, t, tw, 2 * ss + bits % 2)
 
     @ti.kernel
     def filter_spectra(
@@ -125,12 +137,13 @@ def _kernels(dtype_name: str, n_fft: int):
         base: ti.types.ndarray(dtype=ti.i32, ndim=1),
         step: ti.i32,
         width: ti.i32,
+        scale: real,
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
         zc: ti.types.ndarray(dtype=vec, ndim=1),
     ):
-        """``zc[at(i·G + g, :, :)][v] = U(c_i,2p − i c_i,2p+1)``, ``p = g·LANES + v``, with
-        ``c_i,d[(j − d) mod N] = K_V[base_i − step·d, j]`` (zero outside the table). Steps
+        """``zc[at(i·G + g, ·, ·)][v] = U(c_i,2p − i c_i,2p+1)``, ``p = g·LANES + v``, with
+        ``c_i,d[(j − d) mod N] = scale·K_V[base_i − step·d, j]`` (zero outside the table). Steps
         ``d >= width`` repeat ``d = width − 1``, so that they leave the peaks unchanged."""
         n_groups = zc.shape[0] // (2 * n_fft * base.shape[0])
         n_rows = kv.shape[0]
@@ -143,16 +156,35 @@ def _kernels(dtype_name: str, n_fft: int):
             for n in range(n_fft):
                 zc[at(t, n, 0)] = vec(0.0)
                 zc[at(t, n, 1)] = vec(0.0)
-            for c, v in ti.static(ti.ndrange(2, lanes)):
-                d = ti.min(2 * (g * lanes + v) + c, width - 1)
-                row = base[i] - step * d
-                if row >= 0 and row < n_rows - 1:
-                    for j in range(kv.shape[1]):
-                        n = j - d
-                        if n < 0:
-                            n += n_fft
-                        zc[at(t, rev[n], c)][v] = kv[row, j] if ti.static(c == 0) else -kv[row, j]
+            # the taps of this group's steps d in [dlo, dhi] sit at n = j − d, j < N0: one
+            # circular range of positions, written a vector (all lanes) at a time
+            dlo = ti.min(2 * g * lanes, width - 1)
+            dhi = ti.min(2 * g * lanes + 2 * lanes - 1, width - 1)
+            for m in range(kv.shape[1] + dhi - dlo):
+                n = m - dhi
+                if n < 0:
+                    n += n_fft
+                re = vec(0.0)
+                im = vec(0.0)
+                for c, v in ti.static(ti.ndrange(2, lanes)):
+                    d = ti.min(2 * (g * lanes + v) + c, width - 1)
+                    row = base[i] - step * d
+                    j = m - dhi + d
+                    if j >= 0 and j < kv.shape[1] and row >= 0 and row < n_rows - 1:
+                        if ti.static(c == 0):
+                            re[v] = scale * kv[row, j]
+                        else:
+                            im[v] = -scale * kv[row, j]
+                zc[at(t, rev[n], 0)] = re
+                zc[at(t, rev[n], 1)] = im
             transform(zc, t, tw)
+            for n in range(n_fft):  # stored bit-reversed: the order the peaks kernel reads
+                r = rev[n]
+                if n < r:
+                    for c in ti.static(range(2)):
+                        tmp = zc[at(t, n, c)]
+                        zc[at(t, n, c)] = zc[at(t, r, c)]
+                        zc[at(t, r, c)] = tmp
 
     @ti.kernel
     def force_spectra(
@@ -164,18 +196,19 @@ def _kernels(dtype_name: str, n_fft: int):
         tw: ti.types.ndarray(dtype=real, ndim=2),
         xc: ti.types.ndarray(dtype=vec, ndim=1),
     ):
-        """``U(x_i,b)`` for sequence ``c = i·n_blocks + b`` in lane ``c % LANES`` of
-        ``xc[c // LANES]``, ``x_i,b[n] = p_i[lo + b·hop + n]`` (before 0: ``p_i[0]``)."""
+        """``U(x_i,b)`` for sequence ``c = i·n_blocks + b`` in lane ``c // T`` of group
+        ``c % T`` (``T`` groups), ``x_i,b[n] = p_i[lo + b·hop + n]`` (before 0: ``p_i[0]``)."""
         n_steps = forces.shape[1]
         n_seq = forces.shape[0] * n_blocks
-        for it in range(xc.shape[0] // (2 * n_fft) * SPREAD):
+        n_gx = xc.shape[0] // (2 * n_fft)
+        for it in range(n_gx * SPREAD):
             if it % SPREAD != 0:
                 continue
             t = it // SPREAD
             for n in range(n_fft):
                 re = vec(0.0)
                 for v in ti.static(range(lanes)):
-                    c = t * lanes + v
+                    c = v * n_gx + t
                     if c < n_seq:
                         i = c // n_blocks
                         b = c % n_blocks
@@ -183,6 +216,23 @@ def _kernels(dtype_name: str, n_fft: int):
                 xc[at(t, rev[n], 0)] = re
                 xc[at(t, rev[n], 1)] = vec(0.0)
             transform(xc, t, tw)
+
+    first_stages = 1 if bits % 2 == 1 else 2  # stages done by the first pass of peaks
+
+    @ti.func
+    def mac(xs: ti.template(), zc: ti.template(), b, g, n_blocks, n_groups, p):
+        """``T[f] = Σ_i U(x_i,b)[f] · U(c̄_i,g)[f]`` (every lane), ``f = rev[p]``: both
+        spectra are stored in bit-reversed order."""
+        tr = vec(0.0)
+        tim = vec(0.0)
+        for i in ti.static(range(n_axles)):  # unrolled: a few axles
+            xr = xs[i * n_blocks + b, p, 0]
+            xi = xs[i * n_blocks + b, p, 1]
+            zr = zc[at(i * n_groups + g, p, 0)]
+            zi = zc[at(i * n_groups + g, p, 1)]
+            tr += xr * zr - xi * zi
+            tim += xr * zi + xi * zr
+        return tr, tim
 
     @ti.kernel
     def peaks(
@@ -192,17 +242,17 @@ def _kernels(dtype_name: str, n_fft: int):
         hop: ti.i32,
         n_taps: ti.i32,
         n_stations: ti.i32,
-        scale: real,
+        n_split: ti.i32,
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
         buf: ti.types.ndarray(dtype=vec, ndim=1),
-        partial: ti.types.ndarray(dtype=vec, ndim=2),
+        partial: ti.types.ndarray(dtype=vec, ndim=1),
     ):
         """Task ``(b, h)``: block ``b``, lane groups ``g ≡ h (mod n_split)``; running peaks of
-        stations ``b·hop + r``, per lane, into ``partial[h, ·]`` (``−inf`` on entry). ``xs[c, f, :]``:
-        ``U(x_c)[f]``, sequence ``c = i·n_blocks + b``."""
-        n_split = partial.shape[0]
-        n_axles = xs.shape[0] // n_blocks
+        stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (``−inf`` on
+        entry).
+        ``xs[c, p, :]``: ``U(x_c)[rev[p]]``, sequence ``c = i·n_blocks + b``; each task has
+        its own scratch ``buf[at(task, ·, ·)]``."""
         n_groups = zc.shape[0] // (2 * n_fft * n_axles)
         for it in range(n_blocks * n_split * SPREAD):
             if it % SPREAD != 0:
@@ -212,44 +262,72 @@ def _kernels(dtype_name: str, n_fft: int):
             h = task % n_split
             for gg in range((n_groups - h + n_split - 1) // n_split):
                 g = h + gg * n_split
-                # T[f] = Σ_i U(x_i,b)[f] U(c̄_i,g)[f], stored bit-reversed
-                for f in range(n_fft):
-                    tr = vec(0.0)
-                    tim = vec(0.0)
-                    for i in range(n_axles):
-                        xr = xs[i * n_blocks + b, f, 0]
-                        xi = xs[i * n_blocks + b, f, 1]
-                        zr = zc[at(i * n_groups + g, f, 0)]
-                        zi = zc[at(i * n_groups + g, f, 1)]
-                        tr += xr * zr - xi * zi
-                        tim += xr * zi + xi * zr
-                    buf[at(task, rev[f], 0)] = tr
-                    buf[at(task, rev[f], 1)] = tim
-                transform(buf, task, tw)
-                # φ(k, d) = Re, φ(k, d + 1) = −Im of U(T)[(N − n) mod N] / N, n = N0 − 1 + r
-                for r in range(hop):
-                    k = b * hop + r
-                    if k < n_stations:
-                        n = n_fft - (n_taps - 1 + r)
-                        if n == n_fft:
-                            n = 0
-                        partial[h, k] = ti.max(
-                            partial[h, k],
-                            ti.max(scale * buf[at(task, n, 0)], -scale * buf[at(task, n, 1)]),
-                        )
+                # T[f] = Σ_i U(x_i,b)[f] U(c̄_i,g)[f] enters the first pass directly (both
+                # spectra are stored bit-reversed); its twiddles are 1
+                if ti.static(bits % 2 == 1):
+                    for q in range(half_n):
+                        x0r, x0i = mac(xs, zc, b, g, n_blocks, n_groups, 2 * q)
+                        x1r, x1i = mac(xs, zc, b, g, n_blocks, n_groups, 2 * q + 1)
+                        o0r, o0i, o1r, o1i = bfly2(x0r, x0i, x1r, x1i)
+                        buf[at(task, 2 * q, 0)] = o0r
+                        buf[at(task, 2 * q, 1)] = o0i
+                        buf[at(task, 2 * q + 1, 0)] = o1r
+                        buf[at(task, 2 * q + 1, 1)] = o1i
+                else:
+                    for q in range(n_fft // 4):
+                        x0r, x0i = mac(xs, zc, b, g, n_blocks, n_groups, 4 * q)
+                        x1r, x1i = mac(xs, zc, b, g, n_blocks, n_groups, 4 * q + 1)
+                        x2r, x2i = mac(xs, zc, b, g, n_blocks, n_groups, 4 * q + 2)
+                        x3r, x3i = mac(xs, zc, b, g, n_blocks, n_groups, 4 * q + 3)
+                        # stages 0 and 1: twiddles 1
+                        e0r, e0i, e1r, e1i = bfly2(x0r, x0i, x1r, x1i)
+                        f0r, f0i, f1r, f1i = bfly2(x2r, x2i, x3r, x3i)
+                        o0r, o0i, o2r, o2i = bfly2(e0r, e0i, f0r, f0i)
+                        o1r, o1i, o3r, o3i = bfly2(e1r, e1i, -f1i, f1r)
+                        buf[at(task, 4 * q, 0)] = o0r
+                        buf[at(task, 4 * q, 1)] = o0i
+                        buf[at(task, 4 * q + 1, 0)] = o1r
+                        buf[at(task, 4 * q + 1, 1)] = o1i
+                        buf[at(task, 4 * q + 2, 0)] = o2r
+                        buf[at(task, 4 * q + 2, 1)] = o2i
+                        buf[at(task, 4 * q + 3, 0)] = o3r
+                        buf[at(task, 4 * q + 3, 1)] = o3i
+                for ss in range((bits - first_stages) // 2):
+                    radix4_pass(buf, task, tw, first_stages + 2 * ss)
+                # φ(k, d) = Re, φ(k, d + 1) = −Im of U(T)[(N − n) mod N] (scale·1/N is in
+                # the filter), n = N0 − 1 + r
+                n_out = ti.min(hop, n_stations - b * hop)
+                for r in range(n_out):
+                    n = (n_fft - (n_taps - 1 + r)) & (n_fft - 1)  # mod N
+                    e = h * n_stations + b * hop + r
+                    partial[e] = ti.max(partial[e], ti.max(buf[at(task, n, 0)], -buf[at(task, n, 1)]))
 
-    return filter_spectra, force_spectra, peaks
+    @ti.kernel
+    def fold(partial: ti.types.ndarray(dtype=vec, ndim=1), out: ti.types.ndarray(dtype=real, ndim=1)):
+        """``out[k] = max_{h, v} partial[h·n_stations + k][v]``."""
+        n_stations = out.shape[0]
+        for k in range(n_stations):
+            m = partial[k]
+            for h in range(1, partial.shape[0] // n_stations):
+                m = ti.max(m, partial[h * n_stations + k])
+            out[k] = m.max()
+
+    return filter_spectra, force_spectra, peaks, fold
+
+
+MAX_FILTER_BYTES = 1 << 28
 
 
 def plan(n_stations: int, width: int, n_taps: int, n_axles: int, dtype_name: str):
-    """``(N, M)`` minimising the estimated work, or ``None`` when direct sums are cheaper."""
+    """``(N, M)`` minimising the estimated work, or ``None`` when direct sums are cheaper
+    (or the filter spectra, ``16·Na·W/2·N`` bytes, would pass ``MAX_FILTER_BYTES``)."""
     lanes = LANES[dtype_name]
     pairs = -(-width // (2 * lanes)) * lanes
     best = None
     for bits in range(4, 17):
         n = 1 << bits
         m = n - n_taps - width + 2
-        if m < 1:
+        if m < 1 or 16 * n_axles * pairs * n > MAX_FILTER_BYTES:
             continue
         blocks = -(-n_stations // m)
         cost = (blocks + n_axles) * pairs * (5 * n * bits + 8 * n * n_axles) + 4 * blocks * m * pairs
@@ -291,28 +369,35 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         raise ValueError("hop must be n_fft − n_taps − width + 2 >= 1")
     if s0 < 0 or s0 + n_stations - 1 + width > forces.shape[1]:
         raise ValueError("windows out of the range of forces")
-    filter_spectra, force_spectra, peaks = _kernels(dtype.name, int(n_fft))
+    filter_spectra, force_spectra, peaks, fold = _kernels(dtype.name, int(n_fft), n_axles)
     rev, tw = _tables(int(n_fft))
     tw = tw.astype(dtype)
     n_groups = -(-width // (2 * lanes))
     zc = np.empty((n_axles * n_groups, n_fft, 2, lanes), dtype=dtype)
-    filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(step), int(width), rev, tw,
+    filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(step), int(width),
+                   float(scale) / n_fft, rev, tw,
                    zc.reshape(-1, lanes))
     n_blocks_all = -(-n_stations // hop)
     for b0 in range(0, n_blocks_all, MAX_BLOCKS):
         n_blocks = min(MAX_BLOCKS, n_blocks_all - b0)
         k0 = b0 * hop
         n_st = min(n_stations - k0, n_blocks * hop)
-        xc = np.empty((-(-n_axles * n_blocks // lanes), n_fft, 2, lanes), dtype=dtype)
+        n_seq = n_axles * n_blocks
+        xc = np.empty((-(-n_seq // lanes), n_fft, 2, lanes), dtype=dtype)
         force_spectra(forces, int(s0 + k0 - (n_taps - 1)), int(hop), n_blocks, rev, tw,
                       xc.reshape(-1, lanes))
-        xs = np.ascontiguousarray(
-            xc.transpose(0, 3, 1, 2).reshape(-1, n_fft, 2)[: n_axles * n_blocks]
+        xs = np.ascontiguousarray(  # [sequence, point (bit-reversed), re/im]
+            xc.transpose(3, 0, 1, 2).reshape(-1, n_fft, 2)[:n_seq, rev]
         )
         # enough tasks for every thread, each owning its own scratch and partial peaks
-        n_split = max(1, min(n_groups, math.ceil(16 / n_blocks)))
+        n_split = max(1, min(n_groups, math.ceil(24 / n_blocks)))
         buf = np.empty((n_blocks * n_split, n_fft, 2, lanes), dtype=dtype)
-        partial = np.full((n_split, n_st, lanes), -np.inf, dtype=dtype)
-        peaks(xs, zc.reshape(-1, lanes), n_blocks, int(hop), n_taps, int(n_st),
-              float(scale) / n_fft, rev, tw, buf.reshape(-1, lanes), partial)
-        np.max(partial, axis=(0, 2), out=out[k0 : k0 + n_st])
+        partial = np.full((n_split * n_st, lanes), -np.inf, dtype=dtype)
+        peaks(xs, zc.reshape(-1, lanes), n_blocks, int(hop), n_taps, int(n_st), n_split, rev, tw,
+              buf.reshape(-1, lanes), partial)
+        if out.flags.c_contiguous:
+            fold(partial, out[k0 : k0 + n_st])
+        else:
+            col = np.empty(n_st, dtype=dtype)
+            fold(partial, col)
+            out[k0 : k0 + n_st] = col

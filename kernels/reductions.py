@@ -124,12 +124,10 @@ def window_power_sum(
     if out.dtype != np.float64 or out.shape != (u0.shape[0],) or not out.flags.c_contiguous:
         raise ValueError("out must be C-contiguous float64 [n_stations]")
     tiles = _tiles(u0, step, start, stop, TILE[kv.dtype.name])
-    fast = (tiles is not None and tiles[0].any()) or bool(
-        _fft_runs(u0, step, start, stop, kv.shape[1], kv.dtype.name)
-    )
-    if fast:
+    runs = _fft_runs(u0, step, start, stop, kv.shape[1], kv.dtype.name)
+    if runs or (tiles is not None and tiles[0].any()):
         peaks = np.empty(start.shape, dtype=kv.dtype)
-        window_peaks(kv, forces, u0, step, scale, start, stop, peaks)
+        _peaks(kv, forces, u0, step, scale, start, stop, peaks, runs, tiles)
         _power_of_peaks_kernel(kv.dtype.name)(
             peaks, float(exponent), 1.0 / float(coefficient), out
         )
@@ -243,12 +241,15 @@ def _tiles(u0, step, start, stop, tile):
     return good, st[:, 0], d[:, 0], width[:, 0], rows[:, 0]
 
 
+FFT_MIN_RUN = 256  # shorter runs of shared rows stay with the direct kernels
+
+
 def _fft_runs(u0, step, start, stop, n_taps, dtype_name):
     """Runs that :mod:`kernels.fftconv` does: ``(w, a, e, base, width, plan)`` for stations
     ``a .. e − 1`` of window column ``w``, one ``VΔt`` apart (``start`` rising by one), with
     one width and one row per axle at the window start."""
     n_st, n_win = start.shape
-    if n_st < 2 or step != round(step) or step < 1 or np.any(u0 != np.rint(u0)):
+    if n_st < FFT_MIN_RUN or step != round(step) or step < 1 or np.any(u0 != np.rint(u0)):
         return []
     runs = []
     for w in range(n_win):
@@ -257,11 +258,15 @@ def _fft_runs(u0, step, start, stop, n_taps, dtype_name):
         base = u0 - step * s[:, None]  # [n_st, n_axles], integers
         same = (np.diff(s) == 1) & (np.diff(width) == 0) & np.all(np.diff(base, axis=0) == 0, axis=1)
         cuts = np.concatenate([[0], np.nonzero(~same)[0] + 1, [n_st]])
-        for a, e in zip(cuts[:-1], cuts[1:], strict=True):
-            p = fftconv.plan(int(e - a), int(width[a]), n_taps, u0.shape[1], dtype_name)
+        long = np.nonzero(np.diff(cuts) >= FFT_MIN_RUN)[0]
+        for a, e in zip(cuts[long], cuts[long + 1], strict=True):
+            p = _plan(int(e - a), int(width[a]), n_taps, u0.shape[1], dtype_name)
             if p is not None:
                 runs.append((w, int(a), int(e), base[a].astype(np.int64), int(width[a]), p))
     return runs
+
+
+_plan = functools.lru_cache(maxsize=256)(fftconv.plan)
 
 
 def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
@@ -276,10 +281,13 @@ def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
     start, stop = _windows(start, stop, u0.shape[0], forces.shape[1])
     if out.dtype != kv.dtype or out.shape != start.shape or not out.flags.c_contiguous:
         raise ValueError("out must be C-contiguous [n_stations, n_windows] of kv's dtype")
+    runs = _fft_runs(u0, step, start, stop, kv.shape[1], kv.dtype.name)
+    _peaks(kv, forces, u0, step, scale, start, stop, out, runs)
+
+
+def _peaks(kv, forces, u0, step, scale, start, stop, out, runs, tiles=False) -> None:
     done = np.zeros(start.shape, dtype=bool)
-    for w, a, e, base, width, (n_fft, hop) in _fft_runs(
-        u0, step, start, stop, kv.shape[1], kv.dtype.name
-    ):
+    for w, a, e, base, width, (n_fft, hop) in runs:
         col = np.empty(e - a, dtype=kv.dtype)
         fftconv.run_peaks(kv, forces, base, int(round(step)), int(start[a, w]), width, e - a,
                           scale, col, n_fft, hop)
@@ -287,7 +295,7 @@ def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
         done[a:e, w] = True
     rest = ~np.all(done, axis=1)
     if rest.all():
-        _direct_peaks(kv, forces, u0, step, scale, start, stop, out)
+        _direct_peaks(kv, forces, u0, step, scale, start, stop, out, tiles)
     elif rest.any():
         k = np.nonzero(rest)[0]
         sub = np.empty((k.size, start.shape[1]), dtype=kv.dtype)
@@ -296,10 +304,12 @@ def window_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
         out[k] = np.where(done[k], out[k], sub)
 
 
-def _direct_peaks(kv, forces, u0, step, scale, start, stop, out) -> None:
-    """Direct sums: the tiled kernel for tiles that share rows, the general one elsewhere."""
+def _direct_peaks(kv, forces, u0, step, scale, start, stop, out, tiles=False) -> None:
+    """Direct sums: the tiled kernel for tiles that share rows, the general one elsewhere.
+    ``tiles``: :func:`_tiles` of these operands if already known."""
     tile = TILE[kv.dtype.name]
-    tiles = _tiles(u0, step, start, stop, tile)
+    if tiles is False:
+        tiles = _tiles(u0, step, start, stop, tile)
     rest = np.ones(u0.shape[0], dtype=bool)
     if tiles is not None and tiles[0].any():
         good, first, delta, width, base = tiles

@@ -265,6 +265,12 @@ def window_peaks(
     Returns
     -------
     ndarray `[n_stations, n_windows]`: ``max_n φ(x_k, t_n)`` over each window.
+
+    Notes
+    -----
+    With ``backend="taichi"``, long runs of stations one ``VΔt`` apart whose windows move
+    with the vehicle are done by FFT convolution (:mod:`kernels.fftconv`, exact up to
+    rounding), the others by direct sums; :func:`window_power_sum` takes the same paths.
     """
     speed, dt, forces, offsets, stations, contact, dtype = _validate(
         beam, quantity, speed, forces, axle_offsets, dt, stations, backend, contact_length_m, dtype

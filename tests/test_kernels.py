@@ -136,14 +136,14 @@ def test_tiled_window_peaks_match_reference(ti, dtype, tol, delta):
     assert list(tiles[0]) == [False, True]
 
 
-def _aligned_run(n_st, width, speed=20.0, seed=6, lead=(-30,)):
+def _aligned_run(n_st, width, speed=20.0, seed=6, lead=(-30,), offsets=(0.0, -1.4)):
     """Stations one VΔt apart, windows moving with the vehicle: K_V rows shared."""
     stations = 2.0 + np.arange(n_st) * speed * DT
     arrive = np.rint(stations / (speed * DT)).astype(int)
     start = arrive[:, None] + np.array(lead)[None, :]
     stop = start + width
-    forces = _forces(seed, n_steps=int(stop.max()) + 5)
-    return dict(quantity="strain", speed=speed, forces=forces, axle_offsets=[0.0, -1.4], dt=DT,
+    forces = _forces(seed, n_axles=len(offsets), n_steps=int(stop.max()) + 5)
+    return dict(quantity="strain", speed=speed, forces=forces, axle_offsets=list(offsets), dt=DT,
                 stations=stations, window_start=start, window_stop=stop, contact_length_m=0.2)
 
 
@@ -174,16 +174,18 @@ def _conv_reference(case):
     return out
 
 
-@pytest.mark.parametrize("dtype, tol, n_st", [(np.float64, 1e-10, 600), (np.float64, 1e-10, 2000),
-                                               (np.float32, 1e-5, 600)])
-def test_fft_window_peaks_match_direct_sums(ti, dtype, tol, n_st):
+@pytest.mark.parametrize("dtype, tol, n_st, offsets", [
+    (np.float64, 1e-10, 600, (0.0, -1.4)), (np.float64, 1e-10, 2000, (0.0, -1.4)),
+    (np.float32, 1e-5, 600, (0.0, -1.4)), (np.float64, 1e-10, 700, (0.6,)),
+])
+def test_fft_window_peaks_match_direct_sums(ti, dtype, tol, n_st, offsets):
     """Long aligned runs take the FFT convolution (transform lengths 2^9 and 2^10: the odd
     and even radix-4 paths), with K_V rows 2 apart per step (V Δt = 2 Δξ)."""
     from kernels import reductions
     from roadviz.response import _setup, window_peaks
 
-    case = _aligned_run(n_st, 45, lead=(-30, 5))
-    kv, _, u0, step = _setup(BEAM, "strain", 20.0, DT, case["forces"], np.array([0.0, -1.4]),
+    case = _aligned_run(n_st, 45, lead=(-30, 5), offsets=offsets)
+    kv, _, u0, step = _setup(BEAM, "strain", 20.0, DT, case["forces"], np.array(offsets),
                              case["stations"], 0.2, np.dtype(dtype), None)
     runs = reductions._fft_runs(u0, step, case["window_start"].astype(np.int32),
                                 case["window_stop"].astype(np.int32), kv.shape[1],
