@@ -187,27 +187,57 @@ def _nondynamic_peaks(beam, quantity, static_n, offsets_m, windows_m, wheel_of_w
 # The case.
 
 
+def response_step_m(offsets_m: np.ndarray, target_m: float) -> float:
+    """The largest spatial step ``g <= target_m`` of which every axle gap is a whole multiple.
+
+    With the vehicle moving ``g`` per response time step and the stations on the same
+    grid, every station–axle offset falls on a node of the ``K_V`` table, so the kernels
+    take their exact, tiled and FFT paths instead of interpolating (DESIGN §5). Gaps that
+    share no such step (incommensurate axle spacings) give ``target_m`` itself.
+    """
+    gaps = np.abs(offsets_m - offsets_m.max())
+    gaps = gaps[gaps > 1e-9]
+    if gaps.size == 0:
+        return target_m
+    base = gaps.min()
+    first = max(1, math.ceil(base / target_m - 1e-9))
+    for n in range(first, first + 64):
+        g = base / n
+        q = gaps / g
+        if np.all(np.abs(q - np.rint(q)) < 1e-6):
+            return g
+    return target_m
+
+
 def station_grid(
     case: Case, sim, offsets_m, infl: Influence, kind: str
-) -> tuple[np.ndarray, float]:
-    """Stations of the steady region and their spacing (§2.5, §5)."""
+) -> tuple[np.ndarray, float, float]:
+    """Stations of the steady region, their spacing and the response step (§2.5, §5).
+
+    Returns ``(stations, dx, g)``: the station spacing ``dx`` is a whole multiple of the
+    response step ``g`` and no larger than the paper's spacing, and the stations lie on the
+    ``g`` grid of the axles' starting positions.
+    """
     s = case.settings
     v = case.speed_mps
     force_dx = v * (s.step_spacing_s if kind in DETERMINISTIC_KINDS else s.random_spacing_s)
-    dx = min(force_dx, s.strain_spacing_m)
+    target = min(force_dx, s.strain_spacing_m)
+    g = response_step_m(np.asarray(offsets_m, float), min(s.response_dx_m, target))
+    dx = max(1, math.floor(target / g + 1e-9)) * g
     settle = 0.0 if kind in ("flat", "step") else s.settle_s
     pos0 = sim.x_ref0_m + offsets_m
     margin = infl.reach_m + 2 * dx
-    x_lo = pos0.max() + v * settle + margin
+    lead = pos0.max()
+    x_lo = lead + math.ceil((v * settle + margin) / g - 1e-9) * g
     x_hi = pos0.min() + v * float(sim.t_s[-1]) - margin
-    n = int(math.floor((x_hi - x_lo) / dx)) + 1
+    n = int(math.floor((x_hi - x_lo) / dx + 1e-9)) + 1
     if n < 10:
         raise InputError(
             f"profile '{case.profile}' is too short for this vehicle at {v:g} m/s: its steady "
             f"region ({max(x_hi - x_lo, 0):.1f} m) holds fewer than 10 stations; allowed: a "
             f"longer profile (--length-m)"
         )
-    return x_lo + dx * np.arange(n), dx
+    return x_lo + dx * np.arange(n), dx, g
 
 
 def simulate_cases(cases: list[Case]) -> dict[Case, object]:
@@ -264,7 +294,7 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
     areas = np.asarray(vehicle.tyre_contact_area_m2, float)
     contact = float(np.mean(vehicle.tyre_contact_length_m))
     infl = influence(beam, contact)
-    stations, dx = station_grid(case, sim, offsets, infl, kind)
+    stations, dx, g = station_grid(case, sim, offsets, infl, kind)
     pos0 = sim.x_ref0_m + offsets
 
     # Forces as each wheel passes each station (eq. 1).
@@ -274,8 +304,7 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
     )
 
     # Response histories on a time grid aligned with the stations.
-    m = max(1, math.ceil(dx / case.settings.response_dx_m - 1e-9))
-    dt_r = dx / (v * m)
+    dt_r = g / v
     t_r = np.arange(int(math.floor(sim.t_s[-1] / dt_r)) + 1) * dt_r
     forces_r = np.stack([np.interp(t_r, sim.t_s, sim.forces_n[i]) for i in range(n_axles)])
 
@@ -283,9 +312,16 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
     sw_wheel = np.repeat(np.arange(n_axles), 3)
     pw_m = stress_windows_m(offsets, infl)
     pw_wheel = np.arange(n_axles)
+    # The kernels are fastest (FFT path) on stations one response step apart: evaluate
+    # there and keep every m-th; on numpy's reference path only the stations themselves.
+    m = int(round(dx / g))
+    fine = stations[0] + g * np.arange((stations.size - 1) * m + 1)
+    sub = slice(None, None, m)
+    if case.settings.backend != "taichi" or m == 1:
+        fine, sub = stations, slice(None)
     peaks = {}
     for quantity, win_m, wheel in (("strain", sw_m, sw_wheel), ("subgrade_stress", pw_m, pw_wheel)):
-        start, stop = _windows_steps(stations, pos0, wheel, win_m, v, dt_r)
+        start, stop = _windows_steps(fine, pos0, wheel, win_m, v, dt_r)
         empty = (win_m[:, 1] <= win_m[:, 0])[None, :] | (stop <= start)
         stop = np.where(empty, start + 1, stop)
         p = window_peaks(
@@ -295,13 +331,13 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
             forces=forces_r,
             axle_offsets=pos0,
             dt=dt_r,
-            stations=stations,
+            stations=fine,
             window_start=start,
             window_stop=stop,
             backend=case.settings.backend,
             contact_length_m=contact,
         )
-        peaks[quantity] = np.where(empty, 0.0, p)
+        peaks[quantity] = np.where(empty, 0.0, p)[sub]
     timings["response"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
