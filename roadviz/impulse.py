@@ -101,14 +101,78 @@ def impulse_response(
     x = np.atleast_1d(np.asarray(x, float))
     win = gaussian_window(omega, dt, window_at_nyquist)
     out = np.empty((x.size, n))
+    step = _uniform_step(x)
     rows = max(1, 2**22 // omega.size)  # bound the complex temporaries to ~100 MB
     for a in range(0, x.size, rows):
         xs = x[a : a + rows, None]
-        hw = beam.receptance(quantity, xs, omega[None, :], contact_length_m=contact_length_m)
+        if step is not None:
+            hw = uniform_receptance(
+                beam, quantity, x[a], step, xs.shape[0], omega, contact_length_m=contact_length_m
+            )
+        else:
+            hw = beam.receptance(quantity, xs, omega[None, :], contact_length_m=contact_length_m)
         hw *= win
         if n % 2 == 0:
             hw[:, -1] = hw[:, -1].real  # the Nyquist term of a real sequence
         out[a : a + rows] = np.fft.irfft(hw, n=n, axis=1) / dt
+    return out
+
+
+def _uniform_step(x: np.ndarray) -> float | None:
+    """The spacing of ``x`` if it is an equally spaced, rising, non-negative grid."""
+    if x.ndim != 1 or x.size < 8 or x[0] < 0:
+        return None
+    d = np.diff(x)
+    step = float(d[0])
+    if step <= 0 or np.max(np.abs(d - step)) > 1e-12 * max(step, 1.0):
+        return None
+    return step
+
+
+def uniform_receptance(
+    beam: WinklerBeam, quantity: str, x0: float, dx: float, n: int, omega, *, contact_length_m=None
+) -> np.ndarray:
+    """:meth:`WinklerBeam.receptance` on the grid ``x_k = x0 + k dx``, ``k = 0 .. n − 1``.
+
+    The same closed form, evaluated with one complex exponential per frequency and root
+    instead of one per offset: ``e^{r x_k} = e^{r x0} q^k`` with ``q = e^{r dx}``
+    (cumulative products, relative error about ``k`` ulps). Near ``u = 0`` of the contact
+    average, where ``e^{ru} − 1`` would cancel, and where ``x − a/2 < 0``, the exponentials
+    are evaluated directly. Returns `[n, n_omega]`.
+    """
+    a = None if contact_length_m is None else float(contact_length_m)
+    omega = np.asarray(omega, float)
+    r = beam.roots(omega)  # [m, 2]
+    coef = beam._coefficients(quantity, r, omega)  # [m, 2]
+    k = np.arange(n)
+    q = np.exp(r * dx)
+
+    def powers(u0):  # e^{r (u0 + k dx)}, [n, m, 2]
+        p = np.empty((n, *r.shape), dtype=complex)
+        p[0] = np.exp(r * u0)
+        p[1:] = q
+        return np.cumprod(p, axis=0)
+
+    if a is None:
+        return np.sum(coef * powers(x0), axis=-1)
+
+    def g(u, e):  # ∫_0^u e^{r|v|} dv with e = e^{r|u|}
+        return np.sign(u)[:, None, None] * (e - 1.0) / r
+
+    up = x0 + k * dx + 0.5 * a
+    um = x0 + k * dx - 0.5 * a
+    ep, em = powers(x0 + 0.5 * a), powers(x0 - 0.5 * a)
+    direct = (um < 2.0 * dx) | (up < 2.0 * dx)
+    gp, gm = g(up, ep), g(um, em)
+    if direct.any():
+        from roadviz.pavement import _spatial
+
+        idx = np.nonzero(direct)[0]
+        xs = (x0 + idx * dx)[:, None, None]
+        exact = np.sum(coef * _spatial(r[None], xs, a), axis=-1)
+    out = np.sum(coef * (gp - gm) / a, axis=-1)
+    if direct.any():
+        out[idx] = exact
     return out
 
 

@@ -92,3 +92,18 @@ def test_bad_arguments():
         impulse_table(BEAM, "moment", dt=1e-3)
     with pytest.raises(InputError, match="n_fft"):
         impulse_response(BEAM, "deflection", [0.0], dt=1e-3, n_fft=2)
+
+
+@pytest.mark.parametrize("quantity", ["deflection", "strain", "subgrade_stress"])
+@pytest.mark.parametrize("contact", [None, 0.2, 0.3])
+def test_uniform_grid_receptance_is_the_closed_form(quantity, contact):
+    """The recurrence used for impulse tables equals the closed form to rounding."""
+    from roadviz.impulse import uniform_receptance
+
+    omega = np.linspace(0.0, 2 * np.pi * 800.0, 513)
+    dx, n = 0.0246, 420
+    x = dx * np.arange(n)
+    ref = BEAM.receptance(quantity, x[:, None], omega[None, :], contact_length_m=contact)
+    got = uniform_receptance(BEAM, quantity, 0.0, dx, n, omega, contact_length_m=contact)
+    scale = np.abs(ref).max(axis=0, keepdims=True)
+    assert np.max(np.abs(got - ref) / scale) < 1e-12
