@@ -60,6 +60,14 @@ def measure(
     v, n99, _ = _series(summary, "paper-1", "aggregate_force", "p99")
     if v.size:
         out["aggregate_p99_local_maxima_mps"] = _local_maxima(v, n99)
+        # prominence at the paper's critical speeds: p99(V) over the mean of p99(V ± 2 m/s)
+        prom = {}
+        for vc in (9.0, 27.0):
+            at = np.isclose(v, vc)
+            lo, hi = np.isclose(v, vc - 2.0), np.isclose(v, vc + 2.0)
+            if at.any() and lo.any() and hi.any():
+                prom[vc] = float(n99[at][0] / (0.5 * (n99[lo][0] + n99[hi][0])))
+        out["aggregate_p99_prominence"] = prom
         out["aggregate_p99_by_speed"] = dict(zip(v.tolist(), n99.tolist(), strict=True))
     out["aggregate_highway_normalised"] = _highway_range(summary, "aggregate_force")
     out["fatigue_stress_highway_normalised"] = _highway_range(summary, "fatigue_stress")
@@ -118,7 +126,11 @@ def to_markdown(m: dict) -> str:
                 "Small peaks of the upper percentiles near 9 and 27 m/s (Fig. 8)",
                 "local maxima of the 99th percentile (profile 1) at "
                 + ", ".join(f"{x:g}" for x in m["aggregate_p99_local_maxima_mps"])
-                + " m/s",
+                + " m/s; the 99th percentile over the mean of its values 2 m/s either side: "
+                + ", ".join(
+                    f"{p:.3f} at {float(v):g} m/s"
+                    for v, p in m.get("aggregate_p99_prominence", {}).items()
+                ),
             )
         )
     rows.append(

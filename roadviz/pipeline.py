@@ -389,7 +389,7 @@ def run_cases(cases: Iterable[Case]) -> Iterator[tuple[Case, CaseResult | Except
     except InputError:
         sims = {}  # each case then simulates alone and reports its own error
     share = (time.perf_counter() - t0) / max(len(sims), 1)
-    for c in cases:
+    for c in sorted(cases, key=lambda c: c.speed_mps):  # neighbours share response tables
         try:
             result = run_case(c, simulation=sims.get(c))
         except Exception as exc:  # one failing case must not stop the others

@@ -152,7 +152,7 @@ def run_sweep(
     fmt: str = "parquet",
     progress: bool = True,
     on_case_done: Callable[[Case], None] | None = None,
-    batch: int = 40,
+    batch: int = 128,
     combine_on_failure: bool = True,
 ) -> SweepReport:
     """Run ``cases`` into ``out``, skipping those already finished; write combined tables.
@@ -183,7 +183,11 @@ def run_sweep(
     _clean_partial(out)
     unique = list({c.key(): c for c in cases}.values())
     report = SweepReport()
-    pending = [c for c in unique if not (case_dir(out, c) / "case.json").is_file()]
+    # Same speed, same response time step: neighbours share impulse and K_V tables.
+    pending = sorted(
+        (c for c in unique if not (case_dir(out, c) / "case.json").is_file()),
+        key=lambda c: (c.speed_mps, c.profile),
+    )
     report.skipped = len(unique) - len(pending)
     bar = Progress(len(unique)) if progress else None
     if bar:
