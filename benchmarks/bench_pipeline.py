@@ -27,7 +27,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 def shares(stages: dict) -> str:
     total = sum(stages.values()) or 1.0
     return ", ".join(
-        f"{k} {v:.1f} s ({100 * v / total:.0f} %)"
+        f"{k} {v:.3g} s ({100 * v / total:.0f} %)"
         for k, v in sorted(stages.items(), key=lambda kv: -kv[1])
     )
 
@@ -40,7 +40,9 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        env = dict(os.environ, TI_OFFLINE_CACHE="0")
+        # cold: Taichi compiles every kernel (its offline cache off, and pointed at an
+        # empty folder in case a setting turns it back on)
+        env = dict(os.environ, TI_OFFLINE_CACHE="0", TI_OFFLINE_CACHE_FILE_PATH=str(tmp / "ticache"))
         t0 = time.perf_counter()
         r = subprocess.run(
             [

@@ -249,8 +249,8 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int):
         partial: ti.types.ndarray(dtype=vec, ndim=1),
     ):
         """Task ``(b, h)``: block ``b``, lane groups ``g ≡ h (mod n_split)``; running peaks of
-        stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (``−inf`` on
-        entry).
+        stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (set by the
+        task's first group, so no fill on entry).
         ``xs[c, p, :]``: ``U(x_c)[rev[p]]``, sequence ``c = i·n_blocks + b``; each task has
         its own scratch ``buf[at(task, ·, ·)]``."""
         n_groups = zc.shape[0] // (2 * n_fft * n_axles)
@@ -300,7 +300,11 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int):
                 for r in range(n_out):
                     n = (n_fft - (n_taps - 1 + r)) & (n_fft - 1)  # mod N
                     e = h * n_stations + b * hop + r
-                    partial[e] = ti.max(partial[e], ti.max(buf[at(task, n, 0)], -buf[at(task, n, 1)]))
+                    y = ti.max(buf[at(task, n, 0)], -buf[at(task, n, 1)])
+                    if gg == 0:  # the task's first group: no −inf fill needed
+                        partial[e] = y
+                    else:
+                        partial[e] = ti.max(partial[e], y)
 
     @ti.kernel
     def fold(partial: ti.types.ndarray(dtype=vec, ndim=1), out: ti.types.ndarray(dtype=real, ndim=1)):
@@ -342,6 +346,27 @@ def plan(n_stations: int, width: int, n_taps: int, n_axles: int, dtype_name: str
 MAX_BLOCKS = 32  # blocks per launch, which bounds the scratch memory
 
 
+@functools.cache
+def _typed_tables(n_fft: int, dtype_name: str):
+    rev, tw = _tables(n_fft)
+    return rev, tw.astype(dtype_name)
+
+
+_SCRATCH: dict = {}
+
+
+def _scratch(name: str, shape: tuple, dtype) -> np.ndarray:
+    """A work array reused across calls (contents undefined): fresh ``np.empty`` arrays of
+    several MiB cost a page fault per 4 KiB on first touch, every call. One per name and
+    dtype, grown as needed; the kernels overwrite every element they read."""
+    size = math.prod(shape)
+    key = (name, np.dtype(dtype).name)
+    arr = _SCRATCH.get(key)
+    if arr is None or arr.size < size:
+        arr = _SCRATCH[key] = np.empty(size, dtype=dtype)
+    return arr[:size].reshape(shape)
+
+
 def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, hop) -> None:
     """Peaks of one run into ``out`` `[n_stations]` (``kv``'s dtype).
 
@@ -370,10 +395,9 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
     if s0 < 0 or s0 + n_stations - 1 + width > forces.shape[1]:
         raise ValueError("windows out of the range of forces")
     filter_spectra, force_spectra, peaks, fold = _kernels(dtype.name, int(n_fft), n_axles)
-    rev, tw = _tables(int(n_fft))
-    tw = tw.astype(dtype)
+    rev, tw = _typed_tables(int(n_fft), dtype.name)
     n_groups = -(-width // (2 * lanes))
-    zc = np.empty((n_axles * n_groups, n_fft, 2, lanes), dtype=dtype)
+    zc = _scratch("zc", (n_axles * n_groups, n_fft, 2, lanes), dtype)
     filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(step), int(width),
                    float(scale) / n_fft, rev, tw,
                    zc.reshape(-1, lanes))
@@ -383,7 +407,7 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         k0 = b0 * hop
         n_st = min(n_stations - k0, n_blocks * hop)
         n_seq = n_axles * n_blocks
-        xc = np.empty((-(-n_seq // lanes), n_fft, 2, lanes), dtype=dtype)
+        xc = _scratch("xc", (-(-n_seq // lanes), n_fft, 2, lanes), dtype)
         force_spectra(forces, int(s0 + k0 - (n_taps - 1)), int(hop), n_blocks, rev, tw,
                       xc.reshape(-1, lanes))
         xs = np.ascontiguousarray(  # [sequence, point (bit-reversed), re/im]
@@ -391,8 +415,8 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         )
         # enough tasks for every thread, each owning its own scratch and partial peaks
         n_split = max(1, min(n_groups, math.ceil(24 / n_blocks)))
-        buf = np.empty((n_blocks * n_split, n_fft, 2, lanes), dtype=dtype)
-        partial = np.full((n_split * n_st, lanes), -np.inf, dtype=dtype)
+        buf = _scratch("buf", (n_blocks * n_split, n_fft, 2, lanes), dtype)
+        partial = _scratch("partial", (n_split * n_st, lanes), dtype)
         peaks(xs, zc.reshape(-1, lanes), n_blocks, int(hop), n_taps, int(n_st), n_split, rev, tw,
               buf.reshape(-1, lanes), partial)
         if out.flags.c_contiguous:

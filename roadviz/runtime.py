@@ -30,7 +30,7 @@ def ensure_taichi(arch: str | None = None, threads: int | None = None):
         raise InputError(f"taichi arch '{arch}' is unknown; allowed: {', '.join(archs)}")
     if threads is None and os.environ.get("ROADVIZ_TI_THREADS"):
         threads = int(os.environ["ROADVIZ_TI_THREADS"])
-    kwargs = {"arch": archs[arch], "log_level": ti.WARN, "offline_cache": True}
+    kwargs = {"arch": archs[arch], "log_level": ti.WARN}
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)
     ti.init(**kwargs)
