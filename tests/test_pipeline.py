@@ -33,7 +33,9 @@ def test_flat_road_force_criteria_equal_nondynamic(ti):
     loads = vehicle.static_wheel_loads_n()
     by_hand = (
         100
-        * sum((p / a / 1e3) ** 4.8 for p, a in zip(loads, vehicle.tyre_contact_area_m2, strict=True))
+        * sum(
+            (p / a / 1e3) ** 4.8 for p, a in zip(loads, vehicle.tyre_contact_area_m2, strict=True)
+        )
         / 2.8e19
     )
     np.testing.assert_allclose(st["fatigue_stress_pct"].to_numpy(), by_hand, rtol=1e-9)
@@ -100,3 +102,15 @@ def test_windows_partition_between_wheels():
     np.testing.assert_allclose(w[3:], [[-0.7, -0.5], [-0.5, 0.5], [0.5, 4.0]])
     s = pipeline.stress_windows_m(offsets, infl)
     np.testing.assert_allclose(s, [[-4.0, 0.7], [-0.7, 4.0]])
+
+
+def test_measured_profile_with_absolute_elevations(ti):
+    """The shipped profile lies ~583 m above datum: only its roughness may matter."""
+    from roadviz.paths import dataset
+
+    r = pipeline.run_case(Case(profile=str(dataset("measured", "profile_1.txt")), speed_mps=25.0))
+    st = r.stations
+    gross = float(st["aggregate_force_nondynamic_n"][0])
+    assert st["aggregate_force_n"].mean() == pytest.approx(gross, rel=0.01)
+    assert st["x_m"].min() > 478.0 and st["x_m"].max() < 1022.0
+    assert 1.0 < _norm(r, "fatigue_stress") < 10.0
