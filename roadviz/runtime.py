@@ -9,9 +9,13 @@ variables ``ROADVIZ_TI_ARCH`` (``cpu`` by default, or ``gpu``/``cuda``/``vulkan`
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+# Keep stdout for the program's own output (tables, JSON): no Taichi banner.
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
 _STATE: dict[str, object] = {}
 
@@ -33,6 +37,7 @@ def ensure_taichi(arch: str | None = None, threads: int | None = None):
     kwargs = {"arch": archs[arch], "log_level": ti.WARN}
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)
-    ti.init(**kwargs)
+    with contextlib.redirect_stdout(sys.stderr):  # its "Starting on arch" line
+        ti.init(**kwargs)
     _STATE["initialised"] = True
     return ti
