@@ -33,7 +33,7 @@ import taichi as ti
 
 from kernels.superposition import DTYPES
 
-LANES = {"float32": 16, "float64": 8}  # sequences per vector transform
+LANES = {"float32": 8, "float64": 8}  # sequences per vector transform (float32: 8 at least as fast as 16)
 # Taichi's CPU backend hands out a range-for in chunks of at least 512 iterations (adaptive
 # block_dim), so a loop over a few long tasks would run on one thread: each task is spread
 # over SPREAD iterations, of which the first does the work, so that each is its own chunk.
@@ -53,9 +53,8 @@ def _tables(n_fft: int):
 
 
 @functools.cache
-def _kernels(dtype_name: str, n_fft: int, n_axles: int):
+def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
     real = DTYPES[np.dtype(dtype_name)]
-    lanes = LANES[dtype_name]
     vec = ti.types.vector(lanes, real)
     bits = n_fft.bit_length() - 1
     half_n = n_fft // 2
@@ -249,8 +248,8 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int):
         partial: ti.types.ndarray(dtype=vec, ndim=1),
     ):
         """Task ``(b, h)``: block ``b``, lane groups ``g ≡ h (mod n_split)``; running peaks of
-        stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (set by the
-        task's first group, so no fill on entry).
+        stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (written by the
+        task's first group, so no ``−inf`` fill on entry).
         ``xs[c, p, :]``: ``U(x_c)[rev[p]]``, sequence ``c = i·n_blocks + b``; each task has
         its own scratch ``buf[at(task, ·, ·)]``."""
         n_groups = zc.shape[0] // (2 * n_fft * n_axles)
@@ -356,9 +355,9 @@ _SCRATCH: dict = {}
 
 
 def _scratch(name: str, shape: tuple, dtype) -> np.ndarray:
-    """A work array reused across calls (contents undefined): fresh ``np.empty`` arrays of
-    several MiB cost a page fault per 4 KiB on first touch, every call. One per name and
-    dtype, grown as needed; the kernels overwrite every element they read."""
+    """A work array reused across calls (contents undefined), one per name and dtype,
+    grown as needed; the kernels overwrite every element they read. (Not thread-safe:
+    concurrent calls of the same dtype would share it.)"""
     size = math.prod(shape)
     key = (name, np.dtype(dtype).name)
     arr = _SCRATCH.get(key)
@@ -394,7 +393,7 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         raise ValueError("hop must be n_fft − n_taps − width + 2 >= 1")
     if s0 < 0 or s0 + n_stations - 1 + width > forces.shape[1]:
         raise ValueError("windows out of the range of forces")
-    filter_spectra, force_spectra, peaks, fold = _kernels(dtype.name, int(n_fft), n_axles)
+    filter_spectra, force_spectra, peaks, fold = _kernels(dtype.name, int(n_fft), n_axles, lanes)
     rev, tw = _typed_tables(int(n_fft), dtype.name)
     n_groups = -(-width // (2 * lanes))
     zc = _scratch("zc", (n_axles * n_groups, n_fft, 2, lanes), dtype)
