@@ -240,6 +240,32 @@ def _reference_peaks(kv, f, u0, step, dt, start, stop, chunk=4096):
     return out
 
 
+def _windowed_setup(
+    beam,
+    quantity,
+    speed,
+    forces,
+    axle_offsets,
+    dt,
+    stations,
+    window_start,
+    window_stop,
+    backend,
+    contact_length_m,
+    dtype,
+    grid,
+):
+    """Validated operands of the fused reductions: ``(kv, f, u0, step, dt, start, stop)``."""
+    speed, dt, forces, offsets, stations, contact, dtype = _validate(
+        beam, quantity, speed, forces, axle_offsets, dt, stations, backend, contact_length_m, dtype
+    )
+    start, stop = _check_windows(window_start, window_stop, stations.size, forces.shape[1])
+    kv, f, u0, step = _setup(
+        beam, quantity, speed, dt, forces, offsets, stations, contact, dtype, grid
+    )
+    return kv, f, u0, step, dt, start, stop
+
+
 def window_peaks(
     beam: WinklerBeam,
     *,
@@ -272,12 +298,20 @@ def window_peaks(
     with the vehicle are done by FFT convolution (:mod:`kernels.fftconv`, exact up to
     rounding), the others by direct sums; :func:`window_power_sum` takes the same paths.
     """
-    speed, dt, forces, offsets, stations, contact, dtype = _validate(
-        beam, quantity, speed, forces, axle_offsets, dt, stations, backend, contact_length_m, dtype
-    )
-    start, stop = _check_windows(window_start, window_stop, stations.size, forces.shape[1])
-    kv, f, u0, step = _setup(
-        beam, quantity, speed, dt, forces, offsets, stations, contact, dtype, grid
+    kv, f, u0, step, dt, start, stop = _windowed_setup(
+        beam,
+        quantity,
+        speed,
+        forces,
+        axle_offsets,
+        dt,
+        stations,
+        window_start,
+        window_stop,
+        backend,
+        contact_length_m,
+        dtype,
+        grid,
     )
     if backend == "numpy":
         return _reference_peaks(kv, f, u0, step, dt, start, stop)
@@ -319,12 +353,20 @@ def window_power_sum(
     """
     exponent = require_positive("exponent", exponent)
     coefficient = require_positive("coefficient", coefficient)
-    speed, dt, forces, offsets, stations, contact, dtype = _validate(
-        beam, quantity, speed, forces, axle_offsets, dt, stations, backend, contact_length_m, dtype
-    )
-    start, stop = _check_windows(window_start, window_stop, stations.size, forces.shape[1])
-    kv, f, u0, step = _setup(
-        beam, quantity, speed, dt, forces, offsets, stations, contact, dtype, grid
+    kv, f, u0, step, dt, start, stop = _windowed_setup(
+        beam,
+        quantity,
+        speed,
+        forces,
+        axle_offsets,
+        dt,
+        stations,
+        window_start,
+        window_stop,
+        backend,
+        contact_length_m,
+        dtype,
+        grid,
     )
     if backend == "numpy":
         peaks = _reference_peaks(kv, f, u0, step, dt, start, stop).astype(np.float64)
@@ -333,6 +375,6 @@ def window_power_sum(
     from roadviz.runtime import ensure_taichi
 
     ensure_taichi()
-    out = np.empty(stations.size, dtype=np.float64)
+    out = np.empty(start.shape[0], dtype=np.float64)
     reductions.window_power_sum(kv, f, u0, step, dt, start, stop, exponent, coefficient, out)
     return out
