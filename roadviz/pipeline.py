@@ -23,9 +23,15 @@ from roadviz import damage, tables
 from roadviz.case import Case
 from roadviz.errors import InputError
 
-#: Profile kinds on which the vehicle starts in true equilibrium (no start-up transient),
-#: and whose stations are spaced at ``V/300`` (§5).
+#: Deterministic profile kinds, whose stations are spaced at ``V/300`` (§5).
 DETERMINISTIC_KINDS = frozenset({"flat", "step", "bump", "sine", "sinusoid"})
+#: Profile kinds that start flat, so the vehicle starts in true equilibrium.
+FLAT_START_KINDS = frozenset({"flat", "step"})
+
+
+def settle_time_s(case: Case, kind: str) -> float:
+    """Start-up transient excluded from the statistics (none where the road starts flat)."""
+    return 0.0 if kind in FLAT_START_KINDS else case.settings.settle_s
 
 
 @dataclass(frozen=True)
@@ -224,7 +230,7 @@ def station_grid(
     target = min(force_dx, s.strain_spacing_m)
     g = response_step_m(np.asarray(offsets_m, float), min(s.response_dx_m, target))
     dx = max(1, math.floor(target / g + 1e-9)) * g
-    settle = 0.0 if kind in ("flat", "step") else s.settle_s
+    settle = settle_time_s(case, kind)
     pos0 = sim.x_ref0_m + offsets_m
     margin = infl.reach_m + 2 * dx
     lead = pos0.max()
@@ -372,7 +378,7 @@ def run_case(case: Case, *, simulation=None) -> CaseResult:
         peak_stress_pa=peaks["subgrade_stress"].max(axis=1),
     )
     summary = tables.summary_frame(ident, station_frame)
-    steady_t = sim.t_s >= (0.0 if kind in ("flat", "step") else case.settings.settle_s)
+    steady_t = sim.t_s >= settle_time_s(case, kind)
     if steady_t.sum() < 2:
         steady_t[:] = True
     wheel_frame = tables.wheels_frame(ident, sim, static_n, steady_t)
