@@ -66,6 +66,19 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
         return (t * n_fft + n) * 2 + c
 
     @ti.func
+    def put(buf: ti.template(), i, v, never):
+        """``buf[i] = v``, written so that LLVM stores all lanes as one vector.
+
+        Taichi scalarises vector stores lane by lane and reloads the array's data pointer
+        after each (a float store might alias it), so a vector stored into another array
+        than the one it was loaded from became eight scalar stores (its loads too). Reading
+        ``buf[i]`` first makes every lane's address known before the stores; ``never`` is a
+        kernel argument that is always 0, so LLVM unswitches the ``select`` away. In place
+        (``buf[i]`` read, then written) vectorises without it. Measured: the multiply pass
+        of :func:`peaks` 2× faster, bit-identical results."""
+        buf[i] = ti.select(never, buf[i], v)
+
+    @ti.func
     def cmul(xr, xi, wr, wi):
         return xr * wr - xi * wi, xr * wi + xi * wr
 
@@ -140,6 +153,7 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
         zc: ti.types.ndarray(dtype=vec, ndim=1),
+        never: ti.i32,
     ):
         """``zc[at(i·G + g, ·, ·)][v] = U(c_i,2p − i c_i,2p+1)``, ``p = g·LANES + v``, with
         ``c_i,d[(j − d) mod N] = scale·K_V[base_i − step·d, j]`` (zero outside the table). Steps
@@ -153,8 +167,8 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
             i = t // n_groups
             g = t % n_groups
             for n in range(n_fft):
-                zc[at(t, n, 0)] = vec(0.0)
-                zc[at(t, n, 1)] = vec(0.0)
+                put(zc, at(t, n, 0), vec(0.0), never)
+                put(zc, at(t, n, 1), vec(0.0), never)
             # the taps of this group's steps d in [dlo, dhi] sit at n = j − d, j < N0: one
             # circular range of positions, written a vector (all lanes) at a time
             dlo = ti.min(2 * g * lanes, width - 1)
@@ -174,16 +188,17 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
                             re[v] = scale * kv[row, j]
                         else:
                             im[v] = -scale * kv[row, j]
-                zc[at(t, rev[n], 0)] = re
-                zc[at(t, rev[n], 1)] = im
+                put(zc, at(t, rev[n], 0), re, never)
+                put(zc, at(t, rev[n], 1), im, never)
             transform(zc, t, tw)
             for n in range(n_fft):  # stored bit-reversed: the order the peaks kernel reads
                 r = rev[n]
                 if n < r:
                     for c in ti.static(range(2)):
-                        tmp = zc[at(t, n, c)]
-                        zc[at(t, n, c)] = zc[at(t, r, c)]
-                        zc[at(t, r, c)] = tmp
+                        zn = zc[at(t, n, c)]
+                        zr = zc[at(t, r, c)]
+                        put(zc, at(t, n, c), zr, never)
+                        put(zc, at(t, r, c), zn, never)
 
     @ti.kernel
     def force_spectra(
@@ -194,6 +209,7 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
         rev: ti.types.ndarray(dtype=ti.i32, ndim=1),
         tw: ti.types.ndarray(dtype=real, ndim=2),
         xc: ti.types.ndarray(dtype=vec, ndim=1),
+        never: ti.i32,
     ):
         """``U(x_i,b)`` for sequence ``c = i·n_blocks + b`` in lane ``c // T`` of group
         ``c % T`` (``T`` groups), ``x_i,b[n] = p_i[lo + b·hop + n]`` (before 0: ``p_i[0]``)."""
@@ -212,8 +228,8 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
                         i = c // n_blocks
                         b = c % n_blocks
                         re[v] = forces[i, ti.min(ti.max(lo + b * hop + n, 0), n_steps - 1)]
-                xc[at(t, rev[n], 0)] = re
-                xc[at(t, rev[n], 1)] = vec(0.0)
+                put(xc, at(t, rev[n], 0), re, never)
+                put(xc, at(t, rev[n], 1), vec(0.0), never)
             transform(xc, t, tw)
 
     first_stages = 1 if bits % 2 == 1 else 2  # stages done by the first pass of peaks
@@ -246,6 +262,7 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
         tw: ti.types.ndarray(dtype=real, ndim=2),
         buf: ti.types.ndarray(dtype=vec, ndim=1),
         partial: ti.types.ndarray(dtype=vec, ndim=1),
+        never: ti.i32,
     ):
         """Task ``(b, h)``: block ``b``, lane groups ``g ≡ h (mod n_split)``; running peaks of
         stations ``b·hop + r``, per lane, into ``partial[h·n_stations + ·]`` (written by the
@@ -268,10 +285,10 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
                         x0r, x0i = mac(xs, zc, b, g, n_blocks, n_groups, 2 * q)
                         x1r, x1i = mac(xs, zc, b, g, n_blocks, n_groups, 2 * q + 1)
                         o0r, o0i, o1r, o1i = bfly2(x0r, x0i, x1r, x1i)
-                        buf[at(task, 2 * q, 0)] = o0r
-                        buf[at(task, 2 * q, 1)] = o0i
-                        buf[at(task, 2 * q + 1, 0)] = o1r
-                        buf[at(task, 2 * q + 1, 1)] = o1i
+                        put(buf, at(task, 2 * q, 0), o0r, never)
+                        put(buf, at(task, 2 * q, 1), o0i, never)
+                        put(buf, at(task, 2 * q + 1, 0), o1r, never)
+                        put(buf, at(task, 2 * q + 1, 1), o1i, never)
                 else:
                     for q in range(n_fft // 4):
                         x0r, x0i = mac(xs, zc, b, g, n_blocks, n_groups, 4 * q)
@@ -283,14 +300,14 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
                         f0r, f0i, f1r, f1i = bfly2(x2r, x2i, x3r, x3i)
                         o0r, o0i, o2r, o2i = bfly2(e0r, e0i, f0r, f0i)
                         o1r, o1i, o3r, o3i = bfly2(e1r, e1i, -f1i, f1r)
-                        buf[at(task, 4 * q, 0)] = o0r
-                        buf[at(task, 4 * q, 1)] = o0i
-                        buf[at(task, 4 * q + 1, 0)] = o1r
-                        buf[at(task, 4 * q + 1, 1)] = o1i
-                        buf[at(task, 4 * q + 2, 0)] = o2r
-                        buf[at(task, 4 * q + 2, 1)] = o2i
-                        buf[at(task, 4 * q + 3, 0)] = o3r
-                        buf[at(task, 4 * q + 3, 1)] = o3i
+                        put(buf, at(task, 4 * q, 0), o0r, never)
+                        put(buf, at(task, 4 * q, 1), o0i, never)
+                        put(buf, at(task, 4 * q + 1, 0), o1r, never)
+                        put(buf, at(task, 4 * q + 1, 1), o1i, never)
+                        put(buf, at(task, 4 * q + 2, 0), o2r, never)
+                        put(buf, at(task, 4 * q + 2, 1), o2i, never)
+                        put(buf, at(task, 4 * q + 3, 0), o3r, never)
+                        put(buf, at(task, 4 * q + 3, 1), o3i, never)
                 for ss in range((bits - first_stages) // 2):
                     radix4_pass(buf, task, tw, first_stages + 2 * ss)
                 # φ(k, d) = Re, φ(k, d + 1) = −Im of U(T)[(N − n) mod N] (scale·1/N is in
@@ -300,10 +317,9 @@ def _kernels(dtype_name: str, n_fft: int, n_axles: int, lanes: int):
                     n = (n_fft - (n_taps - 1 + r)) & (n_fft - 1)  # mod N
                     e = h * n_stations + b * hop + r
                     y = ti.max(buf[at(task, n, 0)], -buf[at(task, n, 1)])
-                    if gg == 0:  # the task's first group: no −inf fill needed
-                        partial[e] = y
-                    else:
-                        partial[e] = ti.max(partial[e], y)
+                    # the task's first group writes, the others take the max (in place):
+                    # no −inf fill needed
+                    partial[e] = ti.select(gg == 0, y, ti.max(partial[e], y))
 
     @ti.kernel
     def fold(partial: ti.types.ndarray(dtype=vec, ndim=1), out: ti.types.ndarray(dtype=real, ndim=1)):
@@ -399,7 +415,7 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
     zc = _scratch("zc", (n_axles * n_groups, n_fft, 2, lanes), dtype)
     filter_spectra(kv, np.ascontiguousarray(base, dtype=np.int32), int(step), int(width),
                    float(scale) / n_fft, rev, tw,
-                   zc.reshape(-1, lanes))
+                   zc.reshape(-1, lanes), 0)
     n_blocks_all = -(-n_stations // hop)
     for b0 in range(0, n_blocks_all, MAX_BLOCKS):
         n_blocks = min(MAX_BLOCKS, n_blocks_all - b0)
@@ -408,7 +424,7 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         n_seq = n_axles * n_blocks
         xc = _scratch("xc", (-(-n_seq // lanes), n_fft, 2, lanes), dtype)
         force_spectra(forces, int(s0 + k0 - (n_taps - 1)), int(hop), n_blocks, rev, tw,
-                      xc.reshape(-1, lanes))
+                      xc.reshape(-1, lanes), 0)
         xs = np.ascontiguousarray(  # [sequence, point (bit-reversed), re/im]
             xc.transpose(3, 0, 1, 2).reshape(-1, n_fft, 2)[:n_seq, rev]
         )
@@ -417,7 +433,7 @@ def run_peaks(kv, forces, base, step, s0, width, n_stations, scale, out, n_fft, 
         buf = _scratch("buf", (n_blocks * n_split, n_fft, 2, lanes), dtype)
         partial = _scratch("partial", (n_split * n_st, lanes), dtype)
         peaks(xs, zc.reshape(-1, lanes), n_blocks, int(hop), n_taps, int(n_st), n_split, rev, tw,
-              buf.reshape(-1, lanes), partial)
+              buf.reshape(-1, lanes), partial, 0)
         if out.flags.c_contiguous:
             fold(partial, out[k0 : k0 + n_st])
         else:
