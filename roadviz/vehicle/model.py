@@ -64,6 +64,10 @@ class Vehicle:
         The assembled equations (:mod:`roadviz.vehicle.system`).
     statics : Statics
         The static state (:mod:`roadviz.vehicle.statics`).
+    body_names : tuple of str, `[n_bodies]`
+    body_x_m : ndarray, `[n_bodies]`
+        Each body's centre of mass relative to the reference point (for drawing it; the
+        equations hold it in ``system``).
     """
 
     name: str
@@ -76,6 +80,8 @@ class Vehicle:
     path: str = ""
     system: System = field(repr=False, compare=False, default=None)
     statics: Statics = field(repr=False, compare=False, default=None)
+    body_names: tuple[str, ...] = ()
+    body_x_m: np.ndarray = field(repr=False, compare=False, default=None)
 
     @property
     def n_axles(self) -> int:
@@ -188,6 +194,8 @@ def load_vehicle(path: str | Path) -> Vehicle:
         path=where,
         system=sys,
         statics=statics,
+        body_names=tuple(bodies),
+        body_x_m=np.array([bodies[b]["x_m"] for b in bodies], dtype=float),
     )
 
 

@@ -274,6 +274,36 @@ def simulate_many(
     return out
 
 
+def simulate_motion(vehicle, profile, speed_mps: float, *, dt_s: float, max_step_s: float = MAX_STEP_S):
+    """:func:`simulate`, and the coordinates ``q`` at each output time (for drawing).
+
+    Returns
+    -------
+    Simulation
+        The same as :func:`simulate` returns for these arguments.
+    q_m : ndarray, `[n_steps, n_q]`
+        Displacements from the static state on a level road, in ``vehicle.system.labels``
+        order (m for bounce, rad for pitch).
+    """
+    run = prepare(vehicle, profile, [speed_mps], dt_s=dt_s, max_step_s=max_step_s)
+    rec, states = integrate(vehicle, run, record_states=True)
+    static = vehicle.static_wheel_loads_n()
+    n = (run.n_out[0] - 1) * run.m + 1
+    p = rec[:n, :, 0] + static[None, :]
+    sim = Simulation(
+        t_s=run.dt_s * np.arange(run.n_out[0]),
+        forces_n=np.ascontiguousarray(p[:: run.m].T),
+        static_n=static.copy(),
+        speed_mps=float(run.speeds[0]),
+        x_ref0_m=float(run.x_ref0),
+        axle_offsets_m=run.off.copy(),
+        liftoff=_liftoffs(p, run.h, run.x_ref0 + run.off, float(run.speeds[0])),
+        dt_s=float(run.dt_s),
+    )
+    q = np.ascontiguousarray(states[:n : run.m, : vehicle.system.n_q, 0])
+    return sim, q
+
+
 @dataclass(frozen=True, eq=False)
 class Run:
     """Time grid and road inputs of a batch of runs (see :func:`prepare`)."""

@@ -1,0 +1,255 @@
+"""What the recording and the viewer animate: one case as plain arrays (DESIGN §1, §8).
+
+:func:`build_scene` runs a case once — the vehicle over the road (§4.1, §5), the strain
+along the road at every frame by eq. 19 (the "strain wave" that travels with the vehicle,
+as in the paper's Fig. 5), and the per-station damage table of :func:`roadviz.pipeline.
+run_case` — and returns a frozen :class:`Scene`. It is pure: no rerun, no viser; the
+edges in :mod:`roadviz.viz` only draw it.
+
+Drawing sizes that the model does not have (wheel radius, deck height, overhangs) are in
+:class:`Drawing`, each with the reason for its value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import polars as pl
+
+from roadviz.case import Case
+from roadviz.errors import InputError
+
+
+@dataclass(frozen=True)
+class Drawing:
+    """Display sizes (m) for parts the pitch-plane model has no size for.
+
+    Attributes
+    ----------
+    wheel_radius_m : float
+        0.52 m: a 295/80 R22.5 or 11 R22.5 truck tyre.
+    deck_height_m : float
+        1.25 m: height of a semitrailer's chassis above the road (typical 1.1–1.3 m).
+    body_height_m : float
+        2.7 m: a box body, so that deck + body stays under the usual 4 m height limit.
+    rear_overhang_m, front_overhang_m : float
+        2.0 m behind the last and 1.2 m ahead of the first attachment point (hangers,
+        kingpin), which makes the shipped semitrailer 12.4 m long.
+    track_m : float
+        1.8 m: half-vehicle model drawn as one wheel per side at this track.
+    """
+
+    wheel_radius_m: float = 0.52
+    deck_height_m: float = 1.25
+    body_height_m: float = 2.7
+    rear_overhang_m: float = 2.0
+    front_overhang_m: float = 1.2
+    track_m: float = 1.8
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """One case, ready to draw (SI units; ``x`` along the road, ``z`` up).
+
+    Attributes
+    ----------
+    case : Case
+    t_s : ndarray, `[n_frames]`
+        Frame times from the start of the run.
+    road_x_m, road_z_m : ndarray, `[n_road]`
+        The profile (every point of it, or every ``k``-th where it is finer than
+        ``road_dx_m``).
+    axle_names : tuple of str, `[n_axles]`
+    axle_x_m : ndarray, `[n_axles, n_frames]`
+        Position of each axle on the road.
+    axle_z_m : ndarray, `[n_axles, n_frames]`
+        Vertical displacement of each axle from its static position on a level road.
+    road_under_axle_m : ndarray, `[n_axles, n_frames]`
+        Road height under each axle, enveloped over its tyre's contact length (the tyre's
+        input, :func:`roadviz.road.envelope`).
+    forces_n : ndarray, `[n_axles, n_frames]`
+        Tyre forces.
+    static_n : ndarray, `[n_axles]`
+    body_names : tuple of str, `[n_bodies]`
+    body_x_m : ndarray, `[n_bodies, n_frames]`
+        Each body's centre of mass along the road.
+    body_z_m, body_pitch_rad : ndarray, `[n_bodies, n_frames]`
+        Bounce (m) and pitch (rad, positive raising the front) from the static state.
+    body_extent_m : ndarray, `[n_bodies, 2]`
+        Rear and front ends relative to the centre of mass (``Drawing`` overhangs
+        included).
+    strain_x_m : ndarray, `[n_strain]`
+        Stations of the strain wave.
+    strain : ndarray, `[n_frames, n_strain]`
+        Bottom-fibre strain (tension positive) at every station at every frame (eq. 19).
+    stations : polars.DataFrame
+        The case's per-station damage table (:mod:`roadviz.tables`).
+    drawing : Drawing
+    """
+
+    case: Case
+    t_s: np.ndarray
+    road_x_m: np.ndarray
+    road_z_m: np.ndarray
+    axle_names: tuple
+    axle_x_m: np.ndarray
+    axle_z_m: np.ndarray
+    road_under_axle_m: np.ndarray
+    forces_n: np.ndarray
+    static_n: np.ndarray
+    body_names: tuple
+    body_x_m: np.ndarray
+    body_z_m: np.ndarray
+    body_pitch_rad: np.ndarray
+    body_extent_m: np.ndarray
+    strain_x_m: np.ndarray
+    strain: np.ndarray
+    stations: pl.DataFrame
+    drawing: Drawing = field(default_factory=Drawing)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.t_s.size)
+
+
+def _positive(name: str, value, allowed: str) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and value > 0):
+        raise InputError(f"{name} = {value!r}; allowed: {allowed}")
+    return float(value)
+
+
+def frame_steps(n_steps: int, dt_s: float, fps: float) -> np.ndarray:
+    """Output steps shown as frames: every ``round(1 / (fps·dt))``-th, the last included."""
+    k = max(1, int(round(1.0 / (fps * dt_s))))
+    steps = np.arange(0, n_steps, k)
+    if steps[-1] != n_steps - 1:
+        steps = np.append(steps, n_steps - 1)
+    return steps
+
+
+def body_motion(vehicle, q_m: np.ndarray, drawing: Drawing):
+    """Bounce, pitch and drawn extent of each body from the coordinates ``q_m``
+    `[n_t, n_q]` (:func:`roadviz.vehicle.simulate.simulate_motion`)."""
+    labels = vehicle.system.labels
+    n_t = q_m.shape[0]
+    z = np.zeros((len(vehicle.body_names), n_t))
+    pitch = np.zeros_like(z)
+    extent = np.zeros((len(vehicle.body_names), 2))
+    members = dict(vehicle.system.members)
+    for i, b in enumerate(vehicle.body_names):
+        z[i] = q_m[:, labels.index(f"{b}.bounce")]
+        if f"{b}.pitch" in labels:
+            j = labels.index(f"{b}.pitch")
+            pitch[i] = q_m[:, j]
+            arms = members[b][:, j]  # x − x_cg of each attachment point
+            extent[i] = (arms.min() - drawing.rear_overhang_m, arms.max() + drawing.front_overhang_m)
+        else:
+            extent[i] = (-drawing.rear_overhang_m, drawing.front_overhang_m)
+    return z, pitch, extent
+
+
+def strain_wave(beam, sim, stations_m, contact_length_m, steps, *, backend="taichi", chunk=512):
+    """Strain at ``stations_m`` at output steps ``steps`` (eq. 19), `[n_steps, n_stations]`.
+
+    Evaluated in chunks of stations so that only the frames are kept, never the whole
+    ``[n_stations, n_steps]`` history.
+    """
+    from roadviz.response import station_response
+
+    pos0 = sim.x_ref0_m + sim.axle_offsets_m
+    out = np.empty((steps.size, stations_m.size))
+    for a in range(0, stations_m.size, chunk):
+        hist = station_response(
+            beam,
+            quantity="strain",
+            speed=sim.speed_mps,
+            forces=sim.forces_n,
+            axle_offsets=pos0,
+            dt=sim.dt_s,
+            stations=stations_m[a : a + chunk],
+            backend=backend,
+            contact_length_m=contact_length_m,
+        )
+        out[:, a : a + chunk] = hist[:, steps].T
+    return out
+
+
+def build_scene(
+    case: Case,
+    *,
+    fps: float = 30.0,
+    strain_dx_m: float = 0.1,
+    road_dx_m: float = 0.05,
+    drawing: Drawing | None = None,
+) -> Scene:
+    """Run ``case`` and lay it out for drawing.
+
+    Parameters
+    ----------
+    case : Case
+    fps : float
+        Frames per second of simulated time (> 0).
+    strain_dx_m : float
+        Spacing of the strain-wave stations (> 0).
+    road_dx_m : float
+        Coarsest spacing kept of the profile for drawing (> 0).
+    drawing : Drawing, optional
+    """
+    from roadviz import pipeline
+    from roadviz.vehicle.simulate import simulate_motion
+
+    fps = _positive("fps", fps, "frames per second > 0")
+    strain_dx_m = _positive("strain_dx_m", strain_dx_m, "a station spacing > 0 (m)")
+    road_dx_m = _positive("road_dx_m", road_dx_m, "a profile spacing > 0 (m)")
+    drawing = drawing or Drawing()
+    profile = pipeline.load_profile(case.profile, case.length_m, case.dx_m, case.seed)
+    vehicle = pipeline.load_vehicle(str(case.vehicle_path))
+    beam = pipeline.load_beam(str(case.pavement))
+    sim, q = simulate_motion(vehicle, profile, case.speed_mps, dt_s=case.settings.vehicle_dt_s)
+    result = pipeline.run_case(case, simulation=sim)
+
+    steps = frame_steps(sim.t_s.size, sim.dt_s, fps)
+    t = sim.t_s[steps]
+    axle_x = sim.axle_x_m()[:, steps]
+    labels = vehicle.system.labels
+    axle_z = np.stack([q[steps, labels.index(f"{a}.bounce")] for a in vehicle.axle_names])
+    lc = np.asarray(vehicle.tyre_contact_length_m, float)
+    road_under = np.stack(
+        [profile.enveloped(lc[i]).elevation(axle_x[i], clamp=True) for i in range(vehicle.n_axles)]
+    )
+
+    bz, bp, extent = body_motion(vehicle, q[steps], drawing)
+    body_x = sim.x_ref0_m + vehicle.body_x_m[:, None] + sim.speed_mps * t[None, :]
+
+    k = max(1, int(road_dx_m / profile.dx_m + 1e-9))
+    road_x = profile.x_m
+    contact = float(np.mean(lc))
+    lo = sim.x_ref0_m + sim.axle_offsets_m.min()
+    hi = sim.x_ref0_m + sim.axle_offsets_m.max() + sim.speed_mps * sim.t_s[-1]
+    strain_x = lo + strain_dx_m * np.arange(int(math.floor((hi - lo) / strain_dx_m)) + 1)
+    strain = strain_wave(beam, sim, strain_x, contact, steps, backend=case.settings.backend)
+    return Scene(
+        case=case,
+        t_s=t,
+        road_x_m=road_x[::k].copy(),
+        road_z_m=np.asarray(profile.z_m)[::k].copy(),
+        axle_names=tuple(vehicle.axle_names),
+        axle_x_m=axle_x,
+        axle_z_m=axle_z,
+        road_under_axle_m=road_under,
+        forces_n=sim.forces_n[:, steps].copy(),
+        static_n=sim.static_n.copy(),
+        body_names=tuple(vehicle.body_names),
+        body_x_m=body_x,
+        body_z_m=bz,
+        body_pitch_rad=bp,
+        body_extent_m=extent,
+        strain_x_m=strain_x,
+        strain=strain,
+        stations=result.stations,
+        drawing=drawing,
+    )
+
