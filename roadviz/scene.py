@@ -59,8 +59,9 @@ class Scene:
     t_s : ndarray, `[n_frames]`
         Frame times from the start of the run.
     road_x_m, road_z_m : ndarray, `[n_road]`
-        The profile (every point of it, or every ``k``-th where it is finer than
-        ``road_dx_m``).
+        The profile relative to its first sample, the level on which the vehicle's static
+        state stands (every point of it, or every ``k``-th where it is finer than
+        ``road_dx_m``). Every height below is on this datum.
     axle_names : tuple of str, `[n_axles]`
     axle_x_m : ndarray, `[n_axles, n_frames]`
         Position of each axle on the road.
@@ -68,7 +69,7 @@ class Scene:
         Vertical displacement of each axle from its static position on a level road.
     road_under_axle_m : ndarray, `[n_axles, n_frames]`
         Road height under each axle, enveloped over its tyre's contact length (the tyre's
-        input, :func:`roadviz.road.envelope`).
+        input, :func:`roadviz.road.envelope`), relative to the first sample.
     forces_n : ndarray, `[n_axles, n_frames]`
         Tyre forces.
     static_n : ndarray, `[n_axles]`
@@ -151,29 +152,42 @@ def body_motion(vehicle, q_m: np.ndarray, drawing: Drawing):
     return z, pitch, extent
 
 
-def strain_wave(beam, sim, stations_m, contact_length_m, steps, *, backend="taichi", chunk=512):
-    """Strain at ``stations_m`` at output steps ``steps`` (eq. 19), `[n_steps, n_stations]`.
+#: Response time step of the strain wave (s): eq. 19's error in the strain of a moving
+#: load falls about linearly with it, 2.9 % of the peak at 2 ms, 1.3 % at 1 ms, 0.5 % at
+#: 0.5 ms (15 m/s, against the steady-state solution; ``tests/test_scene.py``).
+STRAIN_DT_S = 5e-4
 
-    Evaluated in chunks of stations so that only the frames are kept, never the whole
-    ``[n_stations, n_steps]`` history.
+
+def strain_wave(beam, sim, stations_m, contact_length_m, steps, *, backend="taichi",
+                max_dt_s=STRAIN_DT_S, chunk=512):
+    """Strain at ``stations_m`` at output steps ``steps`` (eq. 19), `[n_frames, n_stations]`.
+
+    The forces are interpolated linearly onto a grid ``m`` times finer than the
+    simulation's (``sim.dt_s / m <= max_dt_s``), and the stations are taken in chunks so
+    that only the frames are kept, never the whole ``[n_stations, n_steps]`` history.
     """
     from roadviz.response import station_response
 
+    m = max(1, math.ceil(sim.dt_s / max_dt_s - 1e-9))
+    dt = sim.dt_s / m
+    t_r = dt * np.arange((sim.t_s.size - 1) * m + 1)
+    forces = np.stack([np.interp(t_r, sim.t_s, f) for f in sim.forces_n])
     pos0 = sim.x_ref0_m + sim.axle_offsets_m
-    out = np.empty((steps.size, stations_m.size))
+    cols = np.asarray(steps) * m
+    out = np.empty((cols.size, stations_m.size))
     for a in range(0, stations_m.size, chunk):
         hist = station_response(
             beam,
             quantity="strain",
             speed=sim.speed_mps,
-            forces=sim.forces_n,
+            forces=forces,
             axle_offsets=pos0,
-            dt=sim.dt_s,
+            dt=dt,
             stations=stations_m[a : a + chunk],
             backend=backend,
             contact_length_m=contact_length_m,
         )
-        out[:, a : a + chunk] = hist[:, steps].T
+        out[:, a : a + chunk] = hist[:, cols].T
     return out
 
 
@@ -209,6 +223,7 @@ def build_scene(
     vehicle = pipeline.load_vehicle(str(case.vehicle_path))
     beam = pipeline.load_beam(str(case.pavement))
     sim, q = simulate_motion(vehicle, profile, case.speed_mps, dt_s=case.settings.vehicle_dt_s)
+    z_ref = float(profile.z_m[0])  # the vehicle's static state is on a level road at z_ref
     result = pipeline.run_case(case, simulation=sim)
 
     steps = frame_steps(sim.t_s.size, sim.dt_s, fps)
@@ -219,7 +234,7 @@ def build_scene(
     lc = np.asarray(vehicle.tyre_contact_length_m, float)
     road_under = np.stack(
         [profile.enveloped(lc[i]).elevation(axle_x[i], clamp=True) for i in range(vehicle.n_axles)]
-    )
+    ) - z_ref
 
     bz, bp, extent = body_motion(vehicle, q[steps], drawing)
     body_x = sim.x_ref0_m + vehicle.body_x_m[:, None] + sim.speed_mps * t[None, :]
@@ -235,7 +250,7 @@ def build_scene(
         case=case,
         t_s=t,
         road_x_m=road_x[::k].copy(),
-        road_z_m=np.asarray(profile.z_m)[::k].copy(),
+        road_z_m=np.asarray(profile.z_m)[::k] - z_ref,
         axle_names=tuple(vehicle.axle_names),
         axle_x_m=axle_x,
         axle_z_m=axle_z,

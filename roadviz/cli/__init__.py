@@ -22,6 +22,7 @@ COMMANDS = (
     "roadviz.cli.run_cmd",
     "roadviz.cli.sweep_cmd",
     "roadviz.cli.reproduce_cmd",
+    "roadviz.cli.record_cmd",
 )
 
 

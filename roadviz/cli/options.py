@@ -12,7 +12,10 @@ from roadviz.paths import dataset
 from roadviz.tables import FORMATS
 
 
-def add_case_options(p: argparse.ArgumentParser, *, profile: bool = True) -> None:
+def add_case_options(
+    p: argparse.ArgumentParser, *, profile: bool = True, tables: bool = True
+) -> None:
+    """The options that define a case; ``tables=False`` leaves out ``--format``."""
     p.add_argument(
         "--vehicle",
         default="tandem-leaf",
@@ -37,9 +40,10 @@ def add_case_options(p: argparse.ArgumentParser, *, profile: bool = True) -> Non
     p.add_argument(
         "--backend", default="taichi", help=f"superposition backend: {'|'.join(BACKENDS)}"
     )
-    p.add_argument(
-        "--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}"
-    )
+    if tables:
+        p.add_argument(
+            "--format", default="parquet", dest="fmt", help=f"table format: {'|'.join(FORMATS)}"
+        )
     names = ", ".join(f.name for f in dataclasses.fields(Settings) if f.name != "backend")
     p.add_argument(
         "--setting",
@@ -107,7 +111,7 @@ def parse_settings(items: list[str], *, backend: str) -> Settings:
 def check_choices(args) -> None:
     if args.backend not in BACKENDS:
         raise InputError(f"--backend '{args.backend}' is unknown; allowed: {', '.join(BACKENDS)}")
-    if args.fmt not in FORMATS:
+    if getattr(args, "fmt", FORMATS[0]) not in FORMATS:
         raise InputError(f"--format '{args.fmt}' is unknown; allowed: {', '.join(FORMATS)}")
 
 

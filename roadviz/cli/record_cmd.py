@@ -1,0 +1,55 @@
+"""``roadviz record``: one case as a Rerun recording (``.rrd``) for review."""
+
+from __future__ import annotations
+
+from roadviz.cli import options
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "record",
+        help="record one case (profile × speed) as a Rerun .rrd file",
+        description=(
+            "Run one case and write a Rerun recording: the trailer on the road, its tyre "
+            "forces, the strain wave in the pavement and the damage along the road. Open it "
+            "with `rerun FILE.rrd`."
+        ),
+    )
+    p.add_argument(
+        "--profile",
+        required=True,
+        help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file",
+    )
+    p.add_argument("--speed-mps", required=True, help="vehicle speed, m/s")
+    p.add_argument("--out", required=True, help="the .rrd file to write (its directory must exist)")
+    p.add_argument("--fps", default="30", help="frames per second of simulated time (default 30)")
+    p.add_argument(
+        "--height-scale", default="20", help="exaggeration of heights in the 3D view (default 20)"
+    )
+    p.add_argument(
+        "--strain-scale",
+        default="1e4",
+        help="metres of height per unit strain in the 3D view (default 1e4: 1e-4 → 1 m)",
+    )
+    options.add_case_options(p, tables=False)
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    speed = options.parse_float(args.speed_mps, "--speed-mps")
+    fps = options.parse_float(args.fps, "--fps")
+    height = options.parse_float(args.height_scale, "--height-scale")
+    strain = options.parse_float(args.strain_scale, "--strain-scale")
+    if not str(args.out).endswith(".rrd"):
+        from roadviz.errors import InputError
+
+        raise InputError(f"--out '{args.out}' must end in .rrd")
+    (case,) = options.make_cases(args, [args.profile], [speed])
+    options.init_backend(args.backend)
+    from roadviz.scene import build_scene
+    from roadviz.viz.recording import record_scene
+
+    scene = build_scene(case, fps=fps)
+    path = record_scene(scene, args.out, height_scale=height, strain_scale=strain)
+    print(f"wrote {path} ({scene.n_frames} frames, {scene.t_s[-1]:.2f} s)")
+    return 0

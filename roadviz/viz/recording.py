@@ -1,0 +1,227 @@
+"""Rerun recording of one case: the trailer on the road, its wheel forces and the strain
+wave it drags through the pavement (DESIGN §8; the paper's Figs. 5 and 6 in motion).
+
+One ``log_*`` function per data stream, each taking a :class:`roadviz.scene.Scene` and an
+explicit ``rerun.RecordingStream``; bulk data goes through ``send_columns``, look-and-feel
+is logged once as static. :func:`record_scene` builds the blueprint and writes the
+``.rrd`` file atomically (temporary file, then rename), so that a failed run leaves an
+earlier file as it was.
+
+Entity paths::
+
+    description                     the case and its headline figures (markdown)
+    world/road/<side>_wheel_path    the profile under each wheel track (static)
+    world/vehicle/<body>            transform per frame; its box is static
+    world/vehicle/axle_<i>          transform per frame; .../tyre the wheel (static)
+    world/pavement/strain           strain along the road at each frame (line strip)
+    world/pavement/damage           per-station damage ratio as coloured points (static)
+    plots/forces/<axle>             tyre force (N) on the ``time`` timeline
+    plots/damage/<criterion>        dynamic / non-dynamic along the road, ``road_x_cm``
+
+The 3D view exaggerates heights (``height_scale``) and shows strain as a height
+(``strain_scale`` metres per unit strain); both are stated in ``description``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from roadviz.atomic import atomic_path
+from roadviz.errors import InputError
+from roadviz.scene import Scene
+
+APPLICATION_ID = "roadviz"
+CRITERIA = (
+    ("aggregate_force_n", "aggregate_force_nondynamic_n"),
+    ("fatigue_stress_pct", "fatigue_stress_nondynamic_pct"),
+    ("strain_fatigue_pct", "strain_fatigue_nondynamic_pct"),
+    ("permanent_deformation_m", "permanent_deformation_nondynamic_m"),
+)
+
+
+def damage_ratio(scene: Scene, criterion: str) -> np.ndarray:
+    """Dynamic over non-dynamic damage at each station, `[n_stations]`."""
+    nd = dict(CRITERIA)[criterion]
+    st = scene.stations
+    return st[criterion].to_numpy() / st[nd].to_numpy()
+
+
+def ratio_colors(ratio: np.ndarray) -> np.ndarray:
+    """RGB `[n, 3]` uint8: blue below 1 (less than static), white at 1, red above; the
+    scale saturates at ±50 %."""
+    u = np.clip((np.asarray(ratio, float) - 1.0) / 0.5, -1.0, 1.0)
+    white = np.array([245.0, 245.0, 245.0])
+    red, blue = np.array([200.0, 30.0, 30.0]), np.array([30.0, 80.0, 200.0])
+    c = np.where(u[:, None] >= 0, white + u[:, None] * (red - white), white - u[:, None] * (blue - white))
+    return np.rint(c).astype(np.uint8)
+
+
+def pitch_quaternions(pitch_rad: np.ndarray) -> np.ndarray:
+    """``xyzw`` quaternions `[n, 4]` for rotations about ``y``; positive ``pitch_rad``
+    raises the front (``+x``), i.e. a rotation by ``−pitch`` about ``+y``."""
+    half = -0.5 * np.asarray(pitch_rad, float)
+    return np.stack([np.zeros_like(half), np.sin(half), np.zeros_like(half), np.cos(half)], axis=1)
+
+
+def headline(scene: Scene) -> str:
+    """Markdown summary: the case, the DLC of each axle and each criterion's ratios."""
+    c = scene.case
+    dlc = scene.forces_n.std(axis=1) / scene.static_n
+    lines = [
+        f"# {c.vehicle} on {c.profile} at {c.speed_mps:g} m/s",
+        "",
+        f"profile seed {c.seed}, {scene.road_x_m[-1] - scene.road_x_m[0]:.0f} m; "
+        f"{scene.stations.height} stations",
+        "",
+        "| axle | static load | DLC |",
+        "| --- | --- | --- |",
+    ]
+    lines += [
+        f"| {a} | {s / 1e3:.1f} kN | {d:.3f} |"
+        for a, s, d in zip(scene.axle_names, scene.static_n, dlc, strict=True)
+    ]
+    lines += ["", "| criterion | 95th % ratio | max ratio |", "| --- | --- | --- |"]
+    for crit, _ in CRITERIA:
+        r = damage_ratio(scene, crit)
+        lines.append(f"| {crit} | {np.percentile(r, 95):.3f} | {r.max():.3f} |")
+    return "\n".join(lines)
+
+
+def log_description(rec: rr.RecordingStream, scene: Scene, *, height_scale: float,
+                    strain_scale: float) -> None:
+    text = headline(scene) + (
+        f"\n\nHeights in the 3D view are ×{height_scale:g}; strain is drawn as a height of "
+        f"{strain_scale:g} m per unit strain (tension up). Damage ratio = dynamic / "
+        "non-dynamic at each station (DESIGN §6)."
+    )
+    rec.log("description", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def log_road(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
+    """The profile under each wheel track, static."""
+    half = 0.5 * scene.drawing.track_m
+    z = scene.road_z_m * height_scale
+    for side, y in (("left", half), ("right", -half)):
+        pts = np.stack([scene.road_x_m, np.full_like(z, y), z], axis=1)
+        rec.log(f"world/road/{side}_wheel_path",
+                rr.LineStrips3D([pts], colors=[[90, 90, 90]], radii=[0.02]), static=True)
+
+
+def log_damage(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
+    """Per-station damage ratios: coloured points on the road (strain fatigue) and one
+    series per criterion along ``road_x_cm``."""
+    x = scene.stations["x_m"].to_numpy()
+    z = np.interp(x, scene.road_x_m, scene.road_z_m) * height_scale
+    r = damage_ratio(scene, "strain_fatigue_pct")
+    rec.log("world/pavement/damage",
+            rr.Points3D(np.stack([x, np.zeros_like(x), z], axis=1), colors=ratio_colors(r),
+                        radii=[0.06]), static=True)
+    x_cm = np.rint(x * 100.0).astype(np.int64)
+    for crit, _ in CRITERIA:
+        rec.log(f"plots/damage/{crit}", rr.SeriesLines(names=crit), static=True)
+        rec.send_columns(f"plots/damage/{crit}",
+                         indexes=[rr.TimeColumn("road_x_cm", sequence=x_cm)],
+                         columns=rr.Scalars.columns(scalars=damage_ratio(scene, crit)))
+
+
+def log_vehicle(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
+    """Bodies and wheels: shapes static, one transform per frame (heights scaled)."""
+    d = scene.drawing
+    t = rr.TimeColumn("time", duration=scene.t_s)
+    for b, name in enumerate(scene.body_names):
+        rear, front = scene.body_extent_m[b]
+        path = f"world/vehicle/{name}"
+        centre = [0.5 * (rear + front), 0.0, 0.5 * d.body_height_m]
+        rec.log(path, rr.Boxes3D(centers=[centre],
+                                 half_sizes=[[0.5 * (front - rear), 0.5 * d.track_m + 0.3,
+                                              0.5 * d.body_height_m]],
+                                 colors=[[170, 175, 185]], fill_mode="solid"), static=True)
+        pos = np.stack([scene.body_x_m[b], np.zeros(scene.n_frames),
+                        d.deck_height_m + height_scale * scene.body_z_m[b]], axis=1)
+        rec.send_columns(path, indexes=[t], columns=rr.Transform3D.columns(
+            translation=pos, quaternion=pitch_quaternions(height_scale * scene.body_pitch_rad[b])))
+    for i, _ in enumerate(scene.axle_names):
+        path = f"world/vehicle/axle_{i}"
+        half = 0.5 * d.track_m
+        rec.log(f"{path}/tyre", rr.Cylinders3D(
+            lengths=[0.3, 0.3], radii=[d.wheel_radius_m] * 2, centers=[[0, half, 0], [0, -half, 0]],
+            rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], radians=np.pi / 2)] * 2,
+            colors=[[30, 30, 30]]), static=True)
+        pos = np.stack([scene.axle_x_m[i], np.zeros(scene.n_frames),
+                        d.wheel_radius_m + height_scale * scene.axle_z_m[i]], axis=1)
+        rec.send_columns(path, indexes=[t], columns=rr.Transform3D.columns(translation=pos))
+
+
+def log_strain(rec: rr.RecordingStream, scene: Scene, *, strain_scale: float) -> None:
+    """The strain along the road at each frame, drawn as a height (tension up)."""
+    rec.log("world/pavement/strain", rr.LineStrips3D.from_fields(colors=[[220, 120, 0]],
+                                                                  radii=[0.015]), static=True)
+    x = scene.strain_x_m
+    for k, t in enumerate(scene.t_s):
+        rec.set_time("time", duration=float(t))
+        pts = np.stack([x, np.zeros_like(x), strain_scale * scene.strain[k]], axis=1)
+        rec.log("world/pavement/strain", rr.LineStrips3D.from_fields(strips=[pts]))
+
+
+def log_forces(rec: rr.RecordingStream, scene: Scene) -> None:
+    """Tyre forces (N) on the ``time`` timeline, one series per axle."""
+    t = rr.TimeColumn("time", duration=scene.t_s)
+    for i, name in enumerate(scene.axle_names):
+        rec.log(f"plots/forces/{name}", rr.SeriesLines(names=f"{name} tyre force (N)"), static=True)
+        rec.send_columns(f"plots/forces/{name}", indexes=[t],
+                         columns=rr.Scalars.columns(scalars=scene.forces_n[i]))
+
+
+def blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", name="trailer on the road"),
+            rrb.Vertical(
+                rrb.TextDocumentView(origin="description", name="case"),
+                rrb.TimeSeriesView(origin="plots/forces", name="tyre forces"),
+                rrb.TimeSeriesView(origin="plots/damage", name="damage ratio along the road"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=False,
+    )
+
+
+def record_scene(scene: Scene, path: str | Path, *, height_scale: float = 20.0,
+                 strain_scale: float = 1e4) -> Path:
+    """Write ``scene`` as a Rerun recording to ``path`` (atomically).
+
+    Parameters
+    ----------
+    scene : Scene
+    path : str or Path
+        The ``.rrd`` file; its directory must exist.
+    height_scale : float
+        Exaggeration of road heights and vehicle motions in the 3D view (> 0).
+    strain_scale : float
+        Metres of height per unit strain (> 0): 1e4 draws 1e-4 as 1 m.
+    """
+    for name, v in (("height_scale", height_scale), ("strain_scale", strain_scale)):
+        if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            raise InputError(f"{name} = {v!r}; allowed: a finite number > 0")
+    path = Path(path)
+    if path.suffix != ".rrd":
+        raise InputError(f"output '{path}' must end in .rrd")
+    with atomic_path(path) as tmp:
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=scene.case.key)
+        rec.save(tmp, default_blueprint=blueprint())
+        try:
+            log_description(rec, scene, height_scale=height_scale, strain_scale=strain_scale)
+            log_road(rec, scene, height_scale=height_scale)
+            log_damage(rec, scene, height_scale=height_scale)
+            log_vehicle(rec, scene, height_scale=height_scale)
+            log_strain(rec, scene, strain_scale=strain_scale)
+            log_forces(rec, scene)
+        finally:
+            rec.flush()
+            rec.disconnect()
+    return path

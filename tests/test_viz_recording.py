@@ -1,0 +1,144 @@
+"""The Rerun recording edge (roadviz.viz.recording, ``roadviz record``).
+
+Logged to a temporary ``.rrd`` and read back with ``rerun.chunk.RrdReader``: every stream
+is there under its entity path, the tyre forces and the strain wave equal the scene's
+numbers, the file passes ``rerun rrd verify``; a failure mid-way leaves an earlier file
+as it was and no temporary file; bad input is one line with exit status 2. And
+``import roadviz`` (with the pipeline and the scene) imports neither rerun nor viser.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun.chunk as rr_chunk  # noqa: E402  (a dev dependency: roadviz[viz])
+
+from roadviz.case import Case
+from roadviz.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def scene(ti):
+    from roadviz.scene import build_scene
+
+    return build_scene(Case(profile="paper-2", speed_mps=15.0, length_m=70.0, seed=1), fps=20.0)
+
+
+def _columns(path):
+    """``{entity: {column: list of values}}`` of every temporal chunk, plus static ones."""
+    out = {}
+    for ch in rr_chunk.RrdReader(str(path)).store().stream():
+        rb = ch.to_record_batch()
+        d = out.setdefault(ch.entity_path, {})
+        for name in rb.schema.names:
+            col = rb.column(name)
+            if pa.types.is_duration(col.type) or pa.types.is_timestamp(col.type):  # as ns ints
+                col = col.cast(pa.int64())
+            d.setdefault(name, []).extend(col.to_pylist())
+    return out
+
+
+def test_recording_holds_every_stream_with_the_scenes_numbers(scene, tmp_path):
+    from roadviz.viz.recording import record_scene
+
+    path = record_scene(scene, tmp_path / "case.rrd", height_scale=10.0, strain_scale=2e4)
+    cols = _columns(path)
+    for entity in ["/description", "/world/road/left_wheel_path", "/world/pavement/strain",
+                   "/world/pavement/damage", "/world/vehicle/sprung_mass",
+                   "/world/vehicle/axle_0", "/world/vehicle/axle_0/tyre",
+                   "/plots/forces/front", "/plots/forces/rear",
+                   "/plots/damage/strain_fatigue_pct"]:
+        assert entity in cols, entity
+    # tyre forces, in time order
+    f = cols["/plots/forces/rear"]
+    t = np.array(f["time"]) / 1e9
+    order = np.argsort(t)
+    got = np.array([v[0] for v in f["Scalars:scalars"]])[order]
+    np.testing.assert_allclose(got, scene.forces_n[1], rtol=1e-12)
+    # the strain wave at one frame: heights = strain_scale · strain
+    s = cols["/world/pavement/strain"]
+    rows = [i for i, strips in enumerate(s["LineStrips3D:strips"]) if strips]
+    times = np.array([s["time"][i] for i in rows]) / 1e9
+    k = scene.n_frames // 2
+    i = rows[int(np.argmin(np.abs(times - scene.t_s[k])))]
+    pts = np.array(s["LineStrips3D:strips"][i][0])
+    np.testing.assert_allclose(pts[:, 0], scene.strain_x_m, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(pts[:, 2], 2e4 * scene.strain[k], rtol=1e-6, atol=1e-6)
+    # the trailer follows the scene's body position, deck height included
+    b = cols["/world/vehicle/sprung_mass"]
+    tr = [v for v in b["Transform3D:translation"] if v]
+    assert len(tr) == scene.n_frames
+    np.testing.assert_allclose(sorted(v[0][0] for v in tr), np.sort(scene.body_x_m[0]), atol=1e-4)
+    text = cols["/description"]["TextDocument:text"][0][0]
+    assert "DLC" in text and "paper-2" in text and "×10" in text
+
+
+def test_rrd_verifies(scene, tmp_path):
+    from roadviz.viz.recording import record_scene
+
+    exe = shutil.which("rerun", path=os.path.dirname(sys.executable)) or shutil.which("rerun")
+    if exe is None:
+        pytest.fail("the rerun executable (rerun-sdk) is not installed")
+    path = record_scene(scene, tmp_path / "case.rrd")
+    res = subprocess.run([exe, "rrd", "verify", str(path)], capture_output=True, text=True,
+                         timeout=120, env={**os.environ, "RERUN_ANALYTICS": "off"})
+    assert res.returncode == 0, res.stderr
+    assert "verified without error" in res.stdout + res.stderr
+
+
+def test_failure_keeps_the_earlier_file(scene, tmp_path, monkeypatch):
+    from roadviz.viz import recording
+
+    target = tmp_path / "case.rrd"
+    target.write_bytes(b"earlier")
+
+    def boom(*a, **k):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(recording, "log_strain", boom)
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        recording.record_scene(scene, target)
+    assert target.read_bytes() == b"earlier"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.rrd"]
+
+
+@pytest.mark.parametrize("kw, name", [({"height_scale": 0}, "height_scale"),
+                                      ({"strain_scale": float("inf")}, "strain_scale")])
+def test_bad_scales_are_named(scene, tmp_path, kw, name):
+    from roadviz.viz.recording import record_scene
+
+    with pytest.raises(InputError, match=name):
+        record_scene(scene, tmp_path / "x.rrd", **kw)
+
+
+def test_record_command(ti, tmp_path, capsys):
+    from roadviz.cli import main
+
+    out = tmp_path / "flat.rrd"
+    assert main(["record", "--profile", "flat", "--speed-mps", "12", "--length-m", "30",
+                 "--fps", "10", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    assert "wrote" in capsys.readouterr().out
+    for argv, needle in [
+        (["--speed-mps", "-3"], "--speed-mps"),
+        (["--speed-mps", "10", "--fps", "abc"], "--fps"),
+        (["--speed-mps", "10", "--out", str(tmp_path / "x.txt")], ".rrd"),
+        (["--speed-mps", "10", "--profile", "nosuch-road"], "nosuch-road"),
+    ]:
+        args = ["record", "--profile", "flat", "--out", str(tmp_path / "y.rrd"), *argv]
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "y.rrd").exists()
+
+
+def test_import_roadviz_imports_no_visual_edge():
+    code = ("import sys, roadviz, roadviz.pipeline, roadviz.scene, roadviz.sweep, roadviz.cli; "
+            "print([m for m in ('rerun', 'viser') if m in sys.modules])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert res.stdout.strip() == "[]"
