@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/roadviz reproduce --out results
+	$(VENV)/bin/roadviz record --profile paper-1 --speed-mps 25 --length-m 150 --out results/paper-1_25mps.rrd
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -16,7 +16,7 @@ Entity paths::
     world/pavement/strain           strain along the road at each frame (line strip)
     world/pavement/damage           per-station damage ratio as coloured points (static)
     plots/forces/<axle>             tyre force (N) on the ``time`` timeline
-    plots/damage/<criterion>        dynamic / non-dynamic along the road, ``road_x_cm``
+    plots/damage/<criterion>        dynamic / non-dynamic at each station (bar chart over x)
 
 The 3D view exaggerates heights (``height_scale``) and shows strain as a height
 (``strain_scale`` metres per unit strain); both are stated in ``description``.
@@ -41,6 +41,9 @@ CRITERIA = (
     ("strain_fatigue_pct", "strain_fatigue_nondynamic_pct"),
     ("permanent_deformation_m", "permanent_deformation_nondynamic_m"),
 )
+
+
+CRITERION_COLORS = ([90, 90, 90], [30, 110, 200], [220, 120, 0], [150, 60, 160])
 
 
 def damage_ratio(scene: Scene, criterion: str) -> np.ndarray:
@@ -112,20 +115,17 @@ def log_road(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> N
 
 
 def log_damage(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
-    """Per-station damage ratios: coloured points on the road (strain fatigue) and one
-    series per criterion along ``road_x_cm``."""
+    """Per-station damage ratios: coloured points on the road (strain fatigue) and a bar
+    chart per criterion over the stations' ``x``, all static."""
     x = scene.stations["x_m"].to_numpy()
     z = np.interp(x, scene.road_x_m, scene.road_z_m) * height_scale
     r = damage_ratio(scene, "strain_fatigue_pct")
     rec.log("world/pavement/damage",
             rr.Points3D(np.stack([x, np.zeros_like(x), z], axis=1), colors=ratio_colors(r),
                         radii=[0.06]), static=True)
-    x_cm = np.rint(x * 100.0).astype(np.int64)
-    for crit, _ in CRITERIA:
-        rec.log(f"plots/damage/{crit}", rr.SeriesLines(names=crit), static=True)
-        rec.send_columns(f"plots/damage/{crit}",
-                         indexes=[rr.TimeColumn("road_x_cm", sequence=x_cm)],
-                         columns=rr.Scalars.columns(scalars=damage_ratio(scene, crit)))
+    for (crit, _), color in zip(CRITERIA, CRITERION_COLORS, strict=True):
+        rec.log(f"plots/damage/{crit}",
+                rr.BarChart(damage_ratio(scene, crit), abscissa=x, color=color), static=True)
 
 
 def log_vehicle(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
@@ -171,22 +171,32 @@ def log_forces(rec: rr.RecordingStream, scene: Scene) -> None:
     """Tyre forces (N) on the ``time`` timeline, one series per axle."""
     t = rr.TimeColumn("time", duration=scene.t_s)
     for i, name in enumerate(scene.axle_names):
-        rec.log(f"plots/forces/{name}", rr.SeriesLines(names=f"{name} tyre force (N)"), static=True)
+        color = CRITERION_COLORS[1 + i % (len(CRITERION_COLORS) - 1)]
+        rec.log(f"plots/forces/{name}",
+                rr.SeriesLines(names=f"{name} tyre force (N)", colors=[color]), static=True)
         rec.send_columns(f"plots/forces/{name}", indexes=[t],
                          columns=rr.Scalars.columns(scalars=scene.forces_n[i]))
 
 
-def blueprint() -> rrb.Blueprint:
+def blueprint(scene: Scene) -> rrb.Blueprint:
+    """3D view following the trailer, the case's figures, tyre forces over time and the
+    damage ratios over the road; the time panel on ``time``."""
+    body = f"world/vehicle/{scene.body_names[0]}" if scene.body_names else "world/vehicle"
+    x0 = float(scene.body_x_m[0, 0]) if scene.body_names else float(scene.axle_x_m[0, 0])
+    eye = rrb.EyeControls3D(position=[x0 - 22.0, -26.0, 10.0], look_target=[x0, 0.0, 1.0],
+                            eye_up=[0.0, 0.0, 1.0], tracking_entity=body)
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="trailer on the road"),
+            rrb.Spatial3DView(origin="world", name="trailer on the road", eye_controls=eye),
             rrb.Vertical(
                 rrb.TextDocumentView(origin="description", name="case"),
-                rrb.TimeSeriesView(origin="plots/forces", name="tyre forces"),
-                rrb.TimeSeriesView(origin="plots/damage", name="damage ratio along the road"),
+                rrb.TimeSeriesView(origin="plots/forces", name="tyre forces (N)"),
+                rrb.BarChartView(origin="plots/damage",
+                                 name="damage ratio (dynamic / non-dynamic) along the road"),
             ),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(timeline="time", play_state="playing", loop_mode="all"),
         collapse_panels=False,
     )
 
@@ -212,8 +222,8 @@ def record_scene(scene: Scene, path: str | Path, *, height_scale: float = 20.0,
     if path.suffix != ".rrd":
         raise InputError(f"output '{path}' must end in .rrd")
     with atomic_path(path) as tmp:
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=scene.case.key)
-        rec.save(tmp, default_blueprint=blueprint())
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=scene.case.key())
+        rec.save(tmp, default_blueprint=blueprint(scene))
         try:
             log_description(rec, scene, height_scale=height_scale, strain_scale=strain_scale)
             log_road(rec, scene, height_scale=height_scale)
