@@ -157,6 +157,15 @@ def test_cli_help_and_no_traceback_in_a_real_process(tmp_path):
     assert not any(Path(tmp_path).iterdir())
 
 
+def finished(out):
+    """Finished case directories (pathlib's ``*`` also matches the hidden ``.tmp-*`` ones
+    that a case is assembled in before its rename, which counted a half-done case)."""
+    cases = out / "cases"
+    if not cases.is_dir():
+        return []
+    return [p for p in cases.glob("*/case.json") if not p.parent.name.startswith(".")]
+
+
 def test_sweep_killed_by_a_signal_resumes_without_loss_or_duplicates(ti, tmp_path):
     """SIGKILL a real ``roadviz sweep`` once it has finished a case; run it again."""
     import os
@@ -181,15 +190,14 @@ def test_sweep_killed_by_a_signal_resumes_without_loss_or_duplicates(ti, tmp_pat
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        done = list((out / "cases").glob("*/case.json")) if (out / "cases").is_dir() else []
-        if done:
+        if finished(out):
             break
         time.sleep(0.05)
     killed = proc.poll() is None
     if killed:
         os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
-    finished_before = len(list((out / "cases").glob("*/case.json")))
+    finished_before = len(finished(out))
     assert finished_before >= 1
     r = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

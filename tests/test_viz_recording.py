@@ -51,7 +51,7 @@ def test_recording_holds_every_stream_with_the_scenes_numbers(scene, tmp_path):
                    "/world/pavement/damage", "/world/vehicle/sprung_mass",
                    "/world/vehicle/axle_0", "/world/vehicle/axle_0/tyre",
                    "/plots/forces/front", "/plots/forces/rear",
-                   "/plots/damage/strain_fatigue_pct"]:
+                   "/plots/damage/strain_fatigue"]:
         assert entity in cols, entity
     # tyre forces, in time order
     f = cols["/plots/forces/rear"]

@@ -23,6 +23,7 @@ COMMANDS = (
     "roadviz.cli.sweep_cmd",
     "roadviz.cli.reproduce_cmd",
     "roadviz.cli.record_cmd",
+    "roadviz.cli.view_cmd",
 )
 
 

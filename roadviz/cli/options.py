@@ -11,6 +11,16 @@ from roadviz.errors import InputError
 from roadviz.paths import dataset
 from roadviz.tables import FORMATS
 
+PROFILE_HELP = "paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file"
+
+
+def add_profile_argument(p: argparse.ArgumentParser, *, default: str | None = None) -> None:
+    """``--profile`` (required unless a default is given)."""
+    if default is None:
+        p.add_argument("--profile", required=True, help=PROFILE_HELP)
+    else:
+        p.add_argument("--profile", default=default, help=f"{PROFILE_HELP} (default {default})")
+
 
 def add_case_options(
     p: argparse.ArgumentParser, *, profile: bool = True, tables: bool = True

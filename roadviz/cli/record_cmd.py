@@ -15,11 +15,7 @@ def register(sub) -> None:
             "with `rerun FILE.rrd`."
         ),
     )
-    p.add_argument(
-        "--profile",
-        required=True,
-        help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file",
-    )
+    options.add_profile_argument(p)
     p.add_argument("--speed-mps", required=True, help="vehicle speed, m/s")
     p.add_argument("--out", required=True, help="the .rrd file to write (its directory must exist)")
     p.add_argument("--fps", default="30", help="frames per second of simulated time (default 30)")

@@ -11,11 +11,7 @@ def register(sub) -> None:
         help="run one case (profile × speed) and write its tables",
         description="Run one case and write DIR/stations.*, DIR/summary.* and DIR/wheels.*.",
     )
-    p.add_argument(
-        "--profile",
-        required=True,
-        help="paper-1, paper-2, step-12mm, flat, iso:A..iso:H, or a measured profile file",
-    )
+    options.add_profile_argument(p)
     p.add_argument("--speed-mps", required=True, help="vehicle speed, m/s")
     p.add_argument("--out", required=True, help="output directory (created if its parent exists)")
     options.add_case_options(p)

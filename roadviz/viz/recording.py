@@ -16,7 +16,8 @@ Entity paths::
     world/pavement/strain           strain along the road at each frame (line strip)
     world/pavement/damage           per-station damage ratio as coloured points (static)
     plots/forces/<axle>             tyre force (N) on the ``time`` timeline
-    plots/damage/<criterion>        dynamic / non-dynamic at each station (bar chart over x)
+    plots/damage/<criterion>        dynamic / non-dynamic at each station (bar chart over x),
+                                    ``<criterion>`` a key of :data:`roadviz.tables.CRITERIA`
 
 The 3D view exaggerates heights (``height_scale``) and shows strain as a height
 (``strain_scale`` metres per unit strain); both are stated in ``description``.
@@ -33,73 +34,28 @@ import rerun.blueprint as rrb
 from roadviz.atomic import atomic_path
 from roadviz.errors import InputError
 from roadviz.scene import Scene
+from roadviz.tables import CRITERIA
+from roadviz.viz import layout
 
 APPLICATION_ID = "roadviz"
-CRITERIA = (
-    ("aggregate_force_n", "aggregate_force_nondynamic_n"),
-    ("fatigue_stress_pct", "fatigue_stress_nondynamic_pct"),
-    ("strain_fatigue_pct", "strain_fatigue_nondynamic_pct"),
-    ("permanent_deformation_m", "permanent_deformation_nondynamic_m"),
-)
-
-
+#: Bar and series colours, one per criterion of :data:`roadviz.tables.CRITERIA`.
 CRITERION_COLORS = ([90, 90, 90], [30, 110, 200], [220, 120, 0], [150, 60, 160])
 
 
-def damage_ratio(scene: Scene, criterion: str) -> np.ndarray:
-    """Dynamic over non-dynamic damage at each station, `[n_stations]`."""
-    nd = dict(CRITERIA)[criterion]
-    st = scene.stations
-    return st[criterion].to_numpy() / st[nd].to_numpy()
-
-
-def ratio_colors(ratio: np.ndarray) -> np.ndarray:
-    """RGB `[n, 3]` uint8: blue below 1 (less than static), white at 1, red above; the
-    scale saturates at ±50 %."""
-    u = np.clip((np.asarray(ratio, float) - 1.0) / 0.5, -1.0, 1.0)
-    white = np.array([245.0, 245.0, 245.0])
-    red, blue = np.array([200.0, 30.0, 30.0]), np.array([30.0, 80.0, 200.0])
-    c = np.where(u[:, None] >= 0, white + u[:, None] * (red - white), white - u[:, None] * (blue - white))
-    return np.rint(c).astype(np.uint8)
-
-
 def pitch_quaternions(pitch_rad: np.ndarray) -> np.ndarray:
-    """``xyzw`` quaternions `[n, 4]` for rotations about ``y``; positive ``pitch_rad``
-    raises the front (``+x``), i.e. a rotation by ``−pitch`` about ``+y``."""
-    half = -0.5 * np.asarray(pitch_rad, float)
-    return np.stack([np.zeros_like(half), np.sin(half), np.zeros_like(half), np.cos(half)], axis=1)
-
-
-def headline(scene: Scene) -> str:
-    """Markdown summary: the case, the DLC of each axle and each criterion's ratios."""
-    c = scene.case
-    dlc = scene.forces_n.std(axis=1) / scene.static_n
-    lines = [
-        f"# {c.vehicle} on {c.profile} at {c.speed_mps:g} m/s",
-        "",
-        f"profile seed {c.seed}, {scene.road_x_m[-1] - scene.road_x_m[0]:.0f} m; "
-        f"{scene.stations.height} stations",
-        "",
-        "| axle | static load | DLC |",
-        "| --- | --- | --- |",
-    ]
-    lines += [
-        f"| {a} | {s / 1e3:.1f} kN | {d:.3f} |"
-        for a, s, d in zip(scene.axle_names, scene.static_n, dlc, strict=True)
-    ]
-    lines += ["", "| criterion | 95th % ratio | max ratio |", "| --- | --- | --- |"]
-    for crit, _ in CRITERIA:
-        r = damage_ratio(scene, crit)
-        lines.append(f"| {crit} | {np.percentile(r, 95):.3f} | {r.max():.3f} |")
-    return "\n".join(lines)
+    """Rerun's ``xyzw`` `[n, 4]` of :func:`roadviz.viz.layout.pitch_wxyz` (positive pitch
+    raises the front)."""
+    wxyz = np.array([layout.pitch_wxyz(p) for p in np.atleast_1d(pitch_rad)])
+    return wxyz[:, [1, 2, 3, 0]]
 
 
 def log_description(rec: rr.RecordingStream, scene: Scene, *, height_scale: float,
                     strain_scale: float) -> None:
-    text = headline(scene) + (
+    text = layout.headline(scene) + (
         f"\n\nHeights in the 3D view are ×{height_scale:g}; strain is drawn as a height of "
         f"{strain_scale:g} m per unit strain (tension up). Damage ratio = dynamic / "
-        "non-dynamic at each station (DESIGN §6)."
+        "non-dynamic at each station (DESIGN §6); the points on the road are coloured by "
+        "the strain-fatigue ratio, blue below 1, white at 1, red above (log scale)."
     )
     rec.log("description", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
@@ -115,17 +71,19 @@ def log_road(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> N
 
 
 def log_damage(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
-    """Per-station damage ratios: coloured points on the road (strain fatigue) and a bar
-    chart per criterion over the stations' ``x``, all static."""
-    x = scene.stations["x_m"].to_numpy()
+    """Per-station damage ratios: points on the road coloured by the strain-fatigue ratio
+    (the viewer's scale, :func:`roadviz.viz.layout.road_colors`) and a bar chart per
+    criterion over the stations' ``x``, all static."""
+    x, r = layout.damage_ratio(scene, "strain_fatigue")
+    lo, hi = layout.color_limits(r)
     z = np.interp(x, scene.road_x_m, scene.road_z_m) * height_scale
-    r = damage_ratio(scene, "strain_fatigue_pct")
     rec.log("world/pavement/damage",
-            rr.Points3D(np.stack([x, np.zeros_like(x), z], axis=1), colors=ratio_colors(r),
-                        radii=[0.06]), static=True)
-    for (crit, _), color in zip(CRITERIA, CRITERION_COLORS, strict=True):
-        rec.log(f"plots/damage/{crit}",
-                rr.BarChart(damage_ratio(scene, crit), abscissa=x, color=color), static=True)
+            rr.Points3D(np.stack([x, np.zeros_like(x), z], axis=1),
+                        colors=layout.diverging_rgb(layout.ratio_u(r, lo, hi)), radii=[0.06]),
+            static=True)
+    for crit, color in zip(CRITERIA, CRITERION_COLORS, strict=True):
+        x, r = layout.damage_ratio(scene, crit)
+        rec.log(f"plots/damage/{crit}", rr.BarChart(r, abscissa=x, color=color), static=True)
 
 
 def log_vehicle(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:

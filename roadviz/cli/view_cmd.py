@@ -1,0 +1,90 @@
+"""``roadviz view``: one case in an interactive viser viewer (in the browser)."""
+
+from __future__ import annotations
+
+import sys
+
+from roadviz.cli import options
+from roadviz.errors import InputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "view",
+        help="explore a case interactively in the browser (viser)",
+        description=(
+            "Serve an interactive 3D view of one case: the trailer on the road, the strain "
+            "wave in the pavement and the road coloured by damage ratio, with controls for "
+            "profile, vehicle, speed and seed. Runs until Ctrl-C."
+        ),
+    )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1, this machine only; 0.0.0.0 for all)",
+    )
+    p.add_argument("--port", default="8080", help="port to listen on (default 8080)")
+    options.add_profile_argument(p, default="paper-1")
+    p.add_argument("--speed-mps", default="20", help="vehicle speed, m/s (default 20)")
+    p.add_argument(
+        "--vehicle",
+        default="tandem-leaf",
+        help="shipped vehicle (tandem-leaf, tandem-air, quarter-car) or a TOML file",
+    )
+    p.add_argument("--length-m", default="150", help="profile length, m (default 150)")
+    p.add_argument("--seed", default="0", help="seed of random profiles (default 0)")
+    p.set_defaults(func=main)
+
+
+def parse_port(text: str) -> int:
+    port = options.parse_int(text, "--port")
+    if not 1 <= port <= 65535:
+        raise InputError(f"--port {port}; allowed: an integer from 1 to 65535")
+    return port
+
+
+def make_case(args):
+    """The case the options ask for, every input checked (before anything runs)."""
+    from pathlib import Path
+
+    from roadviz.case import SHIPPED_VEHICLES, Case
+
+    speed = options.parse_float(args.speed_mps, "--speed-mps")
+    length = options.parse_float(args.length_m, "--length-m")
+    seed = options.parse_int(args.seed, "--seed")
+    if seed < 0:
+        raise InputError(f"--seed {seed}; allowed: an integer >= 0")
+    options.check_profile_spec(args.profile)
+    if args.vehicle not in SHIPPED_VEHICLES and not Path(args.vehicle).is_file():
+        raise InputError(
+            f"--vehicle '{args.vehicle}' is unknown; allowed: {', '.join(SHIPPED_VEHICLES)} "
+            "or a vehicle TOML file"
+        )
+    return Case(profile=args.profile, speed_mps=speed, seed=seed, length_m=length,
+                vehicle=args.vehicle)  # fmt: skip
+
+
+def main(args) -> int:
+    port = parse_port(args.port)
+    case = make_case(args)
+    from roadviz.viz import viewer
+
+    viewer.check_host(args.host)
+    options.init_backend(case.settings.backend)
+    from roadviz.scene import build_scene
+
+    print(f"roadviz view: computing {case.label()} ...", file=sys.stderr)
+    scene = build_scene(case)
+    server = viewer.start_server(args.host, port)
+    try:
+        view = viewer.Viewer(server, scene)
+        bound = server.get_port()
+        if bound != port:
+            print(f"roadviz view: port {port} is in use; serving on {bound}", file=sys.stderr)
+        print(f"roadviz view: open {viewer.url(args.host, bound)} (Ctrl-C to stop)", flush=True)
+        view.run()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        server.stop()
+    return 0

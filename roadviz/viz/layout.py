@@ -1,0 +1,256 @@
+"""Layout of a :class:`roadviz.scene.Scene` for drawing: plain arrays in, plain arrays out.
+
+Shared by the two visual edges, :mod:`roadviz.viz.viewer` (viser) and
+:mod:`roadviz.viz.recording` (Rerun); it imports neither, so it is tested without a
+browser. Conventions (stated in both edges' displays):
+
+- Axes: ``x`` along the road, forward; ``y`` to the left; ``z`` up; metres (SI inside).
+- **Vertical exaggeration** ``e``: road heights, body and axle bounce are drawn ``e``
+  times their true size and body pitch ``e`` times its true angle. Lengths and the
+  vehicle's own sizes (:class:`roadviz.scene.Drawing`) are true.
+- **Strain wave** (eq. 19): bottom-fibre strain drawn as a height of ``strain_scale``
+  metres per unit strain, tension up.
+- **Damage colour**: the per-station ratio dynamic / non-dynamic (DESIGN §6) of one
+  criterion on a diverging scale in ``log(ratio)``: blue below 1, white at 1, red above.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from roadviz.errors import InputError
+from roadviz.scene import Scene
+from roadviz.tables import CRITERIA, nondynamic_column
+
+#: Lane width drawn, m.
+ROAD_WIDTH_M = 3.5
+#: Width drawn for each (dual) wheel, m.
+TYRE_WIDTH_M = 0.5
+#: Lateral position of the strain wave's zero line: 0.4 m beyond the right-hand edge.
+STRAIN_Y_M = -(0.5 * ROAD_WIDTH_M + 0.4)
+#: Camera position relative to its orbit point (mid-trailer, deck height), m: behind and to
+#: the right of the trailer, above it, so that the strain wave beside the road shows.
+CAMERA_OFFSET_M = (-6.0, -11.0, 4.0)
+#: Colour where a road point has no station (outside the steady region).
+NO_STATION_RGB = (150, 150, 150)
+_BLUE = np.array([33.0, 102.0, 172.0])
+_WHITE = np.array([247.0, 247.0, 247.0])
+_RED = np.array([178.0, 24.0, 43.0])
+
+
+def pitch_wxyz(pitch_rad: float) -> np.ndarray:
+    """Quaternion ``wxyz`` `[4]` of a pitch about ``y``; positive raises the front (``+x``).
+
+    A rotation by ``α`` about ``+y`` takes ``+x`` to ``(cos α, 0, −sin α)``, so raising the
+    front is ``α = −pitch``.
+    """
+    half = -0.5 * float(pitch_rad)
+    return np.array([np.cos(half), 0.0, np.sin(half), 0.0])
+
+
+def body_pose(scene: Scene, b: int, k: int, *, height_scale: float):
+    """Pose of body ``b`` at frame ``k``: reference point at the centre of mass's ``x``, deck
+    height plus ``e``·bounce, pitched by ``e``·pitch.
+
+    Returns
+    -------
+    position : ndarray, `[3]`
+    wxyz : ndarray, `[4]`
+    """
+    z = scene.drawing.deck_height_m + height_scale * scene.body_z_m[b, k]
+    position = np.array([scene.body_x_m[b, k], 0.0, z])
+    return position, pitch_wxyz(height_scale * scene.body_pitch_rad[b, k])
+
+
+def body_box(scene: Scene, b: int):
+    """Box of body ``b`` in its own frame: ``(centre [3], dimensions [3])``, from the rear
+    to the front end (:attr:`Scene.body_extent_m`), on the deck, over the track plus the
+    tyres."""
+    rear, front = scene.body_extent_m[b]
+    d = scene.drawing
+    centre = np.array([0.5 * (rear + front), 0.0, 0.5 * d.body_height_m])
+    dims = np.array([front - rear, d.track_m + TYRE_WIDTH_M, d.body_height_m])
+    return centre, dims
+
+
+def wheel_positions(scene: Scene, k: int, *, height_scale: float) -> np.ndarray:
+    """Wheel centres `[n_axles, 2, 3]` at frame ``k`` (left ``y = +track/2``, then right):
+    ``x`` the axle's position, ``z`` the wheel radius plus ``e``·axle bounce."""
+    d = scene.drawing
+    x = scene.axle_x_m[:, k]
+    z = d.wheel_radius_m + height_scale * scene.axle_z_m[:, k]
+    out = np.empty((x.size, 2, 3))
+    for j, y in enumerate((0.5 * d.track_m, -0.5 * d.track_m)):
+        out[:, j] = np.stack([x, np.full_like(x, y), z], axis=1)
+    return out
+
+
+def polyline_segments(points: np.ndarray) -> np.ndarray:
+    """Points `[n, 3]` of a polyline → its segments `[n − 1, 2, 3]`."""
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+def strain_points(scene: Scene, k: int, *, strain_scale: float) -> np.ndarray:
+    """The strain wave at frame ``k`` as segments `[n_strain − 1, 2, 3]`: ``x`` the
+    station, ``y`` :data:`STRAIN_Y_M`, ``z = strain_scale · ε`` (tension up, eq. 19)."""
+    x = scene.strain_x_m
+    pts = np.stack([x, np.full_like(x, STRAIN_Y_M), strain_scale * scene.strain[k]], axis=1)
+    return polyline_segments(pts)
+
+
+def road_mesh(scene: Scene, *, width_m: float = ROAD_WIDTH_M):
+    """The road surface, true heights: the profile extruded across the lane.
+
+    Returns
+    -------
+    vertices : ndarray, `[2 n_road, 3]`
+        Right edge (``y = −w/2``) then left edge at each profile point.
+    faces : ndarray, `[2 (n_road − 1), 3]`
+        Counter-clockwise seen from above (normals up).
+    """
+    x, z = scene.road_x_m, scene.road_z_m
+    n = x.size
+    vertices = np.empty((2 * n, 3))
+    vertices[0::2] = np.stack([x, np.full(n, -0.5 * width_m), z], axis=1)
+    vertices[1::2] = np.stack([x, np.full(n, 0.5 * width_m), z], axis=1)
+    i = 2 * np.arange(n - 1)
+    faces = np.concatenate(
+        [np.stack([i, i + 2, i + 1], axis=1), np.stack([i + 1, i + 2, i + 3], axis=1)]
+    )
+    return vertices, faces.astype(np.uint32)
+
+
+def damage_ratio(scene: Scene, criterion: str):
+    """Stations ``x`` `[n_stations]` and their damage ratio, dynamic over non-dynamic, of
+    ``criterion`` (a key of :data:`roadviz.tables.CRITERIA`), `[n_stations]`."""
+    if criterion not in CRITERIA:
+        raise InputError(f"criterion '{criterion}' is unknown; allowed: {', '.join(CRITERIA)}")
+    col = CRITERIA[criterion][0]
+    st = scene.stations
+    ratio = st[col].to_numpy() / st[nondynamic_column(col)].to_numpy()
+    return st["x_m"].to_numpy(), ratio
+
+
+def color_limits(ratio: np.ndarray) -> tuple[float, float]:
+    """Ends ``(lo, hi)`` of the colour scale: the case's smallest and largest ratio, at
+    least 5 % either side of 1 so that a nearly static case does not show noise as colour."""
+    r = ratio[np.isfinite(ratio) & (ratio > 0)]
+    lo, hi = (float(r.min()), float(r.max())) if r.size else (1.0, 1.0)
+    return min(lo, 1.0 / 1.05), max(hi, 1.05)
+
+
+def ratio_u(ratio: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Position on the colour scale, `[n]` in ``[−1, 1]``: ``log r / log hi`` above 1,
+    ``−log r / log lo`` below (white at 1; each side spans its own end)."""
+    g = np.log(np.maximum(np.asarray(ratio, float), 1e-300))
+    return np.where(g >= 0, g / np.log(hi), -g / np.log(lo))
+
+
+def diverging_rgb(u: np.ndarray) -> np.ndarray:
+    """``u`` in ``[−1, 1]`` `[n]` → RGB `[n, 3]` uint8: blue, white at 0, red."""
+    u = np.clip(np.asarray(u, float), -1.0, 1.0)[:, None]
+    c = np.where(u >= 0, _WHITE + u * (_RED - _WHITE), _WHITE - u * (_BLUE - _WHITE))
+    return np.rint(c).astype(np.uint8)
+
+
+def road_colors(scene: Scene, criterion: str):
+    """Vertex colours of :func:`road_mesh` by the damage ratio of ``criterion``, the
+    stations' ratios interpolated linearly along the road.
+
+    Returns
+    -------
+    rgb : ndarray, `[2 n_road, 3]` uint8
+    limits : tuple of float
+        ``(lo, hi)`` of :func:`color_limits`: the ratios drawn full blue and full red.
+    """
+    x_st, ratio = damage_ratio(scene, criterion)
+    lo, hi = color_limits(ratio)
+    x = scene.road_x_m
+    rgb = np.tile(np.array(NO_STATION_RGB, np.uint8), (x.size, 1))
+    if x_st.size:
+        inside = (x >= x_st.min()) & (x <= x_st.max())
+        rgb[inside] = diverging_rgb(ratio_u(np.interp(x[inside], x_st, ratio), lo, hi))
+    return np.repeat(rgb, 2, axis=0), (lo, hi)
+
+
+def road_glb(vertices: np.ndarray, faces: np.ndarray, rgb: np.ndarray) -> bytes:
+    """A binary glTF of the road with per-vertex colours (viser's simple meshes have one)."""
+    import trimesh  # viser's dependency: only the viewer needs a glTF
+
+    alpha = np.full((rgb.shape[0], 1), 255, np.uint8)
+    mesh = trimesh.Trimesh(
+        vertices=vertices, faces=faces, vertex_colors=np.hstack([rgb, alpha]), process=False
+    )
+    with io.BytesIO() as buf:
+        mesh.export(buf, file_type="glb")
+        return buf.getvalue()
+
+
+def dlc(scene: Scene) -> np.ndarray:
+    """Dynamic load coefficient of each axle, ``std(P)/P_static`` (§2.1), `[n_axles]`, over
+    the steady time span of the wheels table (after the start-up transient)."""
+    from roadviz.pipeline import settle_time_s
+
+    kind = str(scene.stations["profile_kind"][0]) if scene.stations.height else ""
+    steady = scene.t_s >= settle_time_s(scene.case, kind)
+    if steady.sum() < 2:
+        steady[:] = True
+    return scene.forces_n[:, steady].std(axis=1) / scene.static_n
+
+
+def headline(scene: Scene) -> str:
+    """Markdown: the case, DLC per axle, and the max and 95th percentile over stations of
+    each criterion's damage ratio (dynamic / non-dynamic, DESIGN §6)."""
+    c = scene.case
+    lines = [
+        f"**{c.vehicle}** on **{c.profile}** (seed {c.seed}) at **{c.speed_mps:g} m/s**, "
+        f"{scene.road_x_m[-1] - scene.road_x_m[0]:.0f} m, {scene.stations.height} stations",
+        "",
+        "| axle | static | DLC |",
+        "| --- | --- | --- |",
+    ]
+    for name, p0, d in zip(scene.axle_names, scene.static_n, dlc(scene), strict=True):
+        lines.append(f"| {name} | {p0 / 1e3:.1f} kN | {d:.3f} |")
+    lines += ["", "| damage ratio | 95th pct | max |", "| --- | --- | --- |"]
+    for crit in CRITERIA:
+        _, r = damage_ratio(scene, crit)
+        if r.size:
+            lines.append(f"| {crit} | {np.percentile(r, 95):.2f} | {r.max():.2f} |")
+    return "\n".join(lines)
+
+
+def legend_html(criterion: str, limits: tuple[float, float], ratio: np.ndarray) -> str:
+    """The road's colour scale as an HTML bar from ``lo`` through 1 to ``hi``, with the
+    case's 95th percentile."""
+    lo, hi = limits
+    stops = ", ".join(
+        f"rgb({c[0]},{c[1]},{c[2]})" for c in diverging_rgb(np.linspace(-1.0, 1.0, 9))
+    )
+    span = f"95th percentile {np.percentile(ratio, 95):.2f}" if ratio.size else "no stations"
+    return (
+        '<div style="font-size:0.8em;padding:0 0.5em">'
+        f"<b>road colour</b>: {criterion}, dynamic / non-dynamic per station<br>"
+        f'<div style="height:12px;border:1px solid #888;'
+        f'background:linear-gradient(to right, {stops})"></div>'
+        '<div style="display:flex;justify-content:space-between">'
+        f"<span>min {lo:.2f}</span><span>1</span><span>max {hi:.2f}</span></div>"
+        f"log scale each side of 1; {span}; grey: no stations (outside the steady "
+        "region)</div>"
+    )
+
+
+def frame_text(scene: Scene, k: int) -> str:
+    """Markdown readout of frame ``k``: time and each tyre's force (kN, and over static)."""
+    parts = [
+        f"{name} {p / 1e3:.1f} kN ({p / p0:.2f}×)"
+        for name, p, p0 in zip(scene.axle_names, scene.forces_n[:, k], scene.static_n, strict=True)
+    ]
+    return f"t = {scene.t_s[k]:.2f} s of {scene.t_s[-1]:.2f} s · " + " · ".join(parts)
+
+
+def frame_at(scene: Scene, t_s: float) -> int:
+    """The last frame at or before time ``t_s`` (clamped to the run)."""
+    k = int(np.searchsorted(scene.t_s, t_s, side="right")) - 1
+    return min(max(k, 0), scene.n_frames - 1)
