@@ -25,6 +25,13 @@ from roadviz.pavement import WinklerBeam, check_quantity
 
 DEFAULT_TOL = 1e-6
 DEFAULT_WINDOW_AT_NYQUIST = 1e-3
+#: Exponent ``p`` of the window ``exp(−ln(1/w_N)(ωΔt/π)^p)``: 2 is the Gaussian of
+#: §3.1.2; 4 keeps the band the moving-load peaks need (up to about half the Nyquist
+#: frequency) nearly flat, at no cost. Measured on a flat road against the closed-form
+#: steady moving load (``tests/test_pipeline.py``), pipeline defaults: peak strain
+#: −1.3 / −1.9 / −1.5 % at 10 / 20 / 30 m/s with p = 2, −0.06 / −0.15 / −0.40 % with
+#: p = 4; peak subgrade stress −1.5 / −3.3 / −4.4 % and −1.2 / −2.5 / −3.1 %.
+DEFAULT_WINDOW_ORDER = 4
 
 
 @dataclass(frozen=True)
@@ -41,7 +48,9 @@ class ImpulseGrid:
     n_fft : int
         ``N`` of eq. 13 (its period ``NΔt`` must exceed the decay time).
     window_at_nyquist : float
-        ``W(π/Δt)`` of the Gaussian window, in (0, 1).
+        ``W(π/Δt)`` of the window, in (0, 1).
+    window_order : int
+        Its exponent ``p`` (2: Gaussian; see :data:`DEFAULT_WINDOW_ORDER`).
     """
 
     dx_m: float
@@ -49,6 +58,7 @@ class ImpulseGrid:
     n_taps: int
     n_fft: int
     window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST
+    window_order: int = DEFAULT_WINDOW_ORDER
 
     @property
     def offsets(self) -> np.ndarray:
@@ -59,11 +69,20 @@ class ImpulseGrid:
         return (self.n_offsets - 1) * self.dx_m
 
 
-def gaussian_window(omega, dt: float, window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST):
-    """``W(ω) = exp(−ln(1/w_N)(ωΔt/π)²)``: 1 at 0, ``w_N`` at ``π/Δt`` (§3.1.2)."""
+def gaussian_window(
+    omega,
+    dt: float,
+    window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST,
+    order: int = DEFAULT_WINDOW_ORDER,
+):
+    """``W(ω) = exp(−ln(1/w_N)|ωΔt/π|^p)``: 1 at 0, ``w_N`` at ``π/Δt`` (§3.1.2's Gaussian
+    for ``p = 2``; a flatter "super-Gaussian" for ``p = 4``, the default)."""
     if not 0.0 < window_at_nyquist < 1.0:
         raise InputError(f"window_at_nyquist = {window_at_nyquist!r}; allowed: 0 < value < 1")
-    return np.exp(-math.log(1.0 / window_at_nyquist) * (np.asarray(omega) * dt / math.pi) ** 2)
+    if isinstance(order, bool) or not isinstance(order, int) or order < 2 or order % 2:
+        raise InputError(f"window order = {order!r}; allowed: an even integer >= 2")
+    u = np.abs(np.asarray(omega) * dt / math.pi)
+    return np.exp(-math.log(1.0 / window_at_nyquist) * u**order)
 
 
 def impulse_response(
@@ -75,6 +94,7 @@ def impulse_response(
     n_fft: int,
     contact_length_m: float | None = None,
     window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST,
+    window_order: int = DEFAULT_WINDOW_ORDER,
 ) -> np.ndarray:
     """All ``N`` samples of eq. 13 at offsets ``x``.
 
@@ -99,7 +119,7 @@ def impulse_response(
     n = int(n_fft)
     omega = 2.0 * np.pi * np.arange(n // 2 + 1) / (n * dt)
     x = np.atleast_1d(np.asarray(x, float))
-    win = gaussian_window(omega, dt, window_at_nyquist)
+    win = gaussian_window(omega, dt, window_at_nyquist, window_order)
     out = np.empty((x.size, n))
     step = _uniform_step(x)
     rows = max(1, 2**22 // omega.size)  # bound the complex temporaries to ~100 MB
@@ -184,6 +204,7 @@ def default_grid(
     contact_length_m: float | None = None,
     tol: float = DEFAULT_TOL,
     window_at_nyquist: float = DEFAULT_WINDOW_AT_NYQUIST,
+    window_order: int = DEFAULT_WINDOW_ORDER,
 ) -> ImpulseGrid:
     """A grid on which ``|h|`` beyond it is below ``tol`` of its peak (roughly).
 
@@ -202,7 +223,7 @@ def default_grid(
     n_taps = max(8, int(math.ceil(span / (sigma * dt))) + 1)
     n_fft = 1 << int(math.ceil(math.log2(4 * n_taps)))
     omega = np.linspace(0.0, math.pi / dt, 512)
-    keep = gaussian_window(omega, dt, window_at_nyquist) > tol
+    keep = gaussian_window(omega, dt, window_at_nyquist, window_order) > tol
     r = beam.roots(omega[keep])
     decay = float(np.min(-r.real))
     rmax = float(np.max(np.abs(r)))
@@ -212,7 +233,7 @@ def default_grid(
         extent += 0.5 * contact_length_m
         dx = min(dx, contact_length_m / 8.0)
     n_off = int(math.ceil(extent / dx)) + 1
-    return ImpulseGrid(dx, n_off, n_taps, n_fft, window_at_nyquist)
+    return ImpulseGrid(dx, n_off, n_taps, n_fft, window_at_nyquist, window_order)
 
 
 @functools.lru_cache(maxsize=16)
@@ -225,6 +246,7 @@ def _table(beam, quantity, dt, grid, contact_length_m):
         n_fft=grid.n_fft,
         contact_length_m=contact_length_m,
         window_at_nyquist=grid.window_at_nyquist,
+        window_order=grid.window_order,
     )
     table = np.array(full[:, : grid.n_taps])
     # the window's smoothing leaks a little of h to t < 0 (the periodic tail); fold it

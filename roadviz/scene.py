@@ -153,8 +153,8 @@ def body_motion(vehicle, q_m: np.ndarray, drawing: Drawing):
 
 
 #: Response time step of the strain wave (s): eq. 19's error in the strain of a moving
-#: load falls about linearly with it, 2.9 % of the peak at 2 ms, 1.3 % at 1 ms, 0.5 % at
-#: 0.5 ms (15 m/s, against the steady-state solution; ``tests/test_scene.py``).
+#: tandem (15 m/s, against the steady-state solution; ``tests/test_scene.py``) is 1.0 % of
+#: the peak at 2 ms, 0.39 % at 1 ms, 0.14 % at 0.5 ms.
 STRAIN_DT_S = 5e-4
 
 

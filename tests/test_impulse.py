@@ -24,6 +24,20 @@ def test_window_is_one_at_zero_and_small_at_nyquist():
         gaussian_window(1.0, dt, 1.5)
 
 
+def test_window_orders():
+    """p = 2 is the Gaussian of §3.1.2; the default p = 4 keeps the lower half of the band
+    nearly flat (the moving-load peaks live there) with the same value at Nyquist."""
+    dt, wn = 1e-3, 1e-3
+    w = np.linspace(0.0, np.pi / dt, 101)
+    np.testing.assert_allclose(gaussian_window(w, dt, wn, 2),
+                               np.exp(-np.log(1 / wn) * (w * dt / np.pi) ** 2), rtol=1e-14)
+    assert gaussian_window(np.pi / dt, dt, wn, 4) == pytest.approx(wn)
+    assert gaussian_window(0.4 * np.pi / dt, dt, wn, 4) > 0.8 > gaussian_window(0.4 * np.pi / dt, dt, wn, 2) > 0.3
+    for bad in (3, 0, 2.0, True):
+        with pytest.raises(InputError, match="window order"):
+            gaussian_window(1.0, dt, wn, bad)
+
+
 @pytest.mark.parametrize("x", [0.0, 0.5, 2.0])
 def test_area_is_the_static_receptance(x):
     dt = 1e-3
@@ -32,7 +46,9 @@ def test_area_is_the_static_receptance(x):
 
 
 def test_causal_and_leak_shrinks_with_dt():
-    """The window smears h over ~Δt, so what leaks to t < 0 (the periodic tail) → 0 as Δt → 0."""
+    """The window smears h over ~Δt, so what leaks to t < 0 (the periodic tail) → 0 as Δt → 0,
+    at least at first order (measured log-log slope 0.97 with the Gaussian, p = 2; 1.26 with
+    the default p = 4)."""
     dts = np.array([4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4])
     leak = []
     for dt in dts:
@@ -40,9 +56,9 @@ def test_causal_and_leak_shrinks_with_dt():
         n = h.size
         leak.append(np.abs(h[n // 2 + 1 :]).sum() / np.abs(h).sum())
     leak = np.array(leak)
-    assert leak[2] < 0.02 and leak[-1] < 0.005
+    assert leak[2] < 0.01 and leak[-1] < 0.001
     slope = np.polyfit(np.log(dts), np.log(leak), 1)[0]
-    assert 0.8 < slope < 1.3
+    assert 0.9 < slope < 1.6
 
 
 @pytest.mark.parametrize("x", [0.0, 1.0])
@@ -50,7 +66,8 @@ def test_step_response_converges_at_first_order(x):
     """Error of ∫_0^t h (the response to a stationary unit step load) against a Δt/128 run.
 
     The window is tied to Δt (W(π/Δt) = 1e-3), so refining Δt refines both. Measured
-    log-log slope ≈ 0.9–1.06 (the rectangle rule and the ~Δt-wide smoothing are both O(Δt)).
+    log-log slope 0.91 (x = 0) and 0.98 (x = 1 m) with the default window (0.88 and 1.05
+    with the Gaussian): the rectangle rule and the ~Δt-wide smoothing are both O(Δt).
     """
     ref_dt = 3.125e-5
     sref = np.cumsum(_h(x, ref_dt)) * ref_dt

@@ -49,12 +49,14 @@ def test_flat_road_slow_speed_response_tends_to_quasi_static(ti):
     assert _norm(result, "permanent_deformation") == pytest.approx(1.0, rel=0.01)
 
 
-@pytest.mark.parametrize("dx_m, tol", [(0.05, 0.025), (0.02, 0.006)])
-def test_flat_road_peak_strain_against_the_steady_moving_load(ti, dx_m, tol):
-    # Constant loads moving at 20 m/s: each station's peak strain is the maximum of the
-    # closed-form steady solution summed over the axles. Measured: -1.9 % at the default
-    # response step (0.05 m, Δt 2.5 ms), -0.15 % at 0.02 m (eq. 19's error is about first
-    # order in Δt); the default trades this for speed (--setting response_dx_m=0.02).
+@pytest.mark.parametrize("dx_m, tol_strain, tol_stress", [(0.05, 0.004, 0.035), (0.02, 0.001, 0.02)])
+def test_flat_road_peaks_against_the_steady_moving_load(ti, dx_m, tol_strain, tol_stress):
+    # Constant loads moving at 20 m/s: each station's peak strain and subgrade stress are
+    # the maxima of the closed-form steady solution summed over the axles. Measured with
+    # the default window (impulse.DEFAULT_WINDOW_ORDER = 4): strain -0.15 % at the default
+    # response step (0.05 m, Δt 2.5 ms), +0.01 % at 0.02 m; subgrade stress -2.5 % and
+    # -1.2 % (its damping term c·ẇ converges more slowly). With the Gaussian window the
+    # default step gave strain -1.9 %, stress -3.3 %.
     from roadviz.pavement import moving_load_steady_state
 
     case = Case(profile="flat", speed_mps=20.0, length_m=60.0,
@@ -64,12 +66,14 @@ def test_flat_road_peak_strain_against_the_steady_moving_load(ti, dx_m, tol):
     beam = pipeline.load_beam(str(case.pavement))
     contact = float(np.mean(vehicle.tyre_contact_length_m))
     xi = np.linspace(-6.0, 6.0, 24001)
-    exact = sum(
-        p * moving_load_steady_state(beam, "strain", 20.0, xi - o, contact_length_m=contact)
-        for p, o in zip(vehicle.static_wheel_loads_n(), vehicle.axle_offsets_m, strict=True)
-    ).max()
-    peaks = st["peak_strain"].to_numpy()
-    assert np.all(np.abs(peaks / exact - 1.0) < tol)
+    for col, quantity, tol in (("peak_strain", "strain", tol_strain),
+                               ("peak_subgrade_stress_pa", "subgrade_stress", tol_stress)):
+        exact = sum(
+            p * moving_load_steady_state(beam, quantity, 20.0, xi - o, contact_length_m=contact)
+            for p, o in zip(vehicle.static_wheel_loads_n(), vehicle.axle_offsets_m, strict=True)
+        ).max()
+        peaks = st[col].to_numpy()
+        assert np.all(np.abs(peaks / exact - 1.0) < tol), (col, peaks.min() / exact - 1.0)
 
 
 def test_speed_effect_lowers_strain_damage_on_flat_road(ti):

@@ -2,7 +2,7 @@
 
 - On a flat road the tyre forces are the static loads and the strain wave at every frame is
   the steady-state moving-load solution of the damped beam (closed form, Figure 16's
-  method) summed over the axles, to 1 % of its peak.
+  method) summed over the axles, to 0.5 % of its peak.
 - Frames are every ``1/fps`` s of simulated time, the last output step included; axle and
   body positions follow ``x = x0 + offset + V t``.
 - The recorded coordinates are the simulation's own: ``simulate_motion`` gives the same
@@ -48,7 +48,7 @@ def test_flat_road_strain_wave_is_the_steady_moving_load_solution(flat_scene):
         )
         peak = np.abs(expect).max()
         assert peak > 5e-5  # realistic asphalt strain under a 51 kN wheel
-        assert np.abs(s.strain[k] - expect).max() < 0.01 * peak
+        assert np.abs(s.strain[k] - expect).max() < 0.005 * peak  # measured 0.14 %
         # the tensile peak rides under the wheels
         x_peak = s.strain_x_m[np.argmax(s.strain[k])]
         assert np.min(np.abs(x_peak - s.axle_x_m[:, k])) < 0.3
