@@ -22,9 +22,28 @@ from kernels.superposition import DTYPES, check_operands, make_response_at
 
 
 @functools.cache
-def _peaks_kernel(dtype_name: str):
+def _make_window_max(dtype_name: str):
+    """``@ti.func window_max(kv, forces, u0, step, scale, k, n0, n1)``: the largest
+    ``scale · response_at`` of station ``k`` over steps ``n0 .. n1 − 1`` (``n1 > n0``)."""
     real = DTYPES[np.dtype(dtype_name)]
     response_at = make_response_at(dtype_name)
+
+    @ti.func
+    def window_max(
+        kv: ti.template(), forces: ti.template(), u0: ti.template(), step, scale, k, n0, n1
+    ) -> real:
+        best = scale * response_at(kv, forces, u0, step, k, n0)
+        for n in range(n0 + 1, n1):
+            best = ti.max(best, scale * response_at(kv, forces, u0, step, k, n))
+        return best
+
+    return window_max
+
+
+@functools.cache
+def _peaks_kernel(dtype_name: str):
+    real = DTYPES[np.dtype(dtype_name)]
+    window_max = _make_window_max(dtype_name)
 
     @ti.kernel
     def peaks(
@@ -38,10 +57,7 @@ def _peaks_kernel(dtype_name: str):
         out: ti.types.ndarray(dtype=real, ndim=2),
     ):
         for k, w in ti.ndrange(out.shape[0], out.shape[1]):
-            best = scale * response_at(kv, forces, u0, step, k, start[k, w])
-            for n in range(start[k, w] + 1, stop[k, w]):
-                best = ti.max(best, scale * response_at(kv, forces, u0, step, k, n))
-            out[k, w] = best
+            out[k, w] = window_max(kv, forces, u0, step, scale, k, start[k, w], stop[k, w])
 
     return peaks
 
@@ -49,7 +65,7 @@ def _peaks_kernel(dtype_name: str):
 @functools.cache
 def _power_kernel(dtype_name: str):
     real = DTYPES[np.dtype(dtype_name)]
-    response_at = make_response_at(dtype_name)
+    window_max = _make_window_max(dtype_name)
 
     @ti.kernel
     def power_sum(
@@ -67,9 +83,7 @@ def _power_kernel(dtype_name: str):
         for k in range(out.shape[0]):
             total = ti.cast(0.0, ti.f64)
             for w in range(start.shape[1]):
-                best = scale * response_at(kv, forces, u0, step, k, start[k, w])
-                for n in range(start[k, w] + 1, stop[k, w]):
-                    best = ti.max(best, scale * response_at(kv, forces, u0, step, k, n))
+                best = window_max(kv, forces, u0, step, scale, k, start[k, w], stop[k, w])
                 if best > 0:
                     total += ti.pow(ti.cast(best, ti.f64), exponent)
             out[k] = total * inv_coefficient
