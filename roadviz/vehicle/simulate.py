@@ -256,22 +256,28 @@ def simulate_many(
     run = prepare(vehicle, profile, speeds_mps, dt_s=dt_s, max_step_s=max_step_s)
     rec, _ = integrate(vehicle, run)
     static = vehicle.static_wheel_loads_n()
-    out = []
-    for c, v in enumerate(run.speeds):
-        p = rec[: (run.n_out[c] - 1) * run.m + 1, :, c] + static[None, :]
-        out.append(
-            Simulation(
-                t_s=run.dt_s * np.arange(run.n_out[c]),
-                forces_n=np.ascontiguousarray(p[:: run.m].T),
-                static_n=static.copy(),
-                speed_mps=float(v),
-                x_ref0_m=float(run.x_ref0),
-                axle_offsets_m=run.off.copy(),
-                liftoff=_liftoffs(p, run.h, run.x_ref0 + run.off, float(v)),
-                dt_s=float(run.dt_s),
-            )
-        )
-    return out
+    return [_simulation(run, rec, static, c) for c in range(run.speeds.size)]
+
+
+def _simulation(run, rec: np.ndarray, static: np.ndarray, c: int) -> Simulation:
+    """Case ``c`` of :func:`integrate`'s tyre-force record, as a :class:`Simulation`."""
+    v = float(run.speeds[c])
+    p = rec[: _n_steps(run, c), :, c] + static[None, :]
+    return Simulation(
+        t_s=run.dt_s * np.arange(run.n_out[c]),
+        forces_n=np.ascontiguousarray(p[:: run.m].T),
+        static_n=static.copy(),
+        speed_mps=v,
+        x_ref0_m=float(run.x_ref0),
+        axle_offsets_m=run.off.copy(),
+        liftoff=_liftoffs(p, run.h, run.x_ref0 + run.off, v),
+        dt_s=float(run.dt_s),
+    )
+
+
+def _n_steps(run, c: int) -> int:
+    """Integration steps up to case ``c``'s last output time, both ends included."""
+    return (int(run.n_out[c]) - 1) * run.m + 1
 
 
 def simulate_motion(vehicle, profile, speed_mps: float, *, dt_s: float, max_step_s: float = MAX_STEP_S):
@@ -287,20 +293,8 @@ def simulate_motion(vehicle, profile, speed_mps: float, *, dt_s: float, max_step
     """
     run = prepare(vehicle, profile, [speed_mps], dt_s=dt_s, max_step_s=max_step_s)
     rec, states = integrate(vehicle, run, record_states=True)
-    static = vehicle.static_wheel_loads_n()
-    n = (run.n_out[0] - 1) * run.m + 1
-    p = rec[:n, :, 0] + static[None, :]
-    sim = Simulation(
-        t_s=run.dt_s * np.arange(run.n_out[0]),
-        forces_n=np.ascontiguousarray(p[:: run.m].T),
-        static_n=static.copy(),
-        speed_mps=float(run.speeds[0]),
-        x_ref0_m=float(run.x_ref0),
-        axle_offsets_m=run.off.copy(),
-        liftoff=_liftoffs(p, run.h, run.x_ref0 + run.off, float(run.speeds[0])),
-        dt_s=float(run.dt_s),
-    )
-    q = np.ascontiguousarray(states[:n : run.m, : vehicle.system.n_q, 0])
+    sim = _simulation(run, rec, vehicle.static_wheel_loads_n(), 0)
+    q = np.ascontiguousarray(states[: _n_steps(run, 0) : run.m, : vehicle.system.n_q, 0])
     return sim, q
 
 

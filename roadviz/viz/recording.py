@@ -42,13 +42,6 @@ APPLICATION_ID = "roadviz"
 CRITERION_COLORS = ([90, 90, 90], [30, 110, 200], [220, 120, 0], [150, 60, 160])
 
 
-def pitch_quaternions(pitch_rad: np.ndarray) -> np.ndarray:
-    """Rerun's ``xyzw`` `[n, 4]` of :func:`roadviz.viz.layout.pitch_wxyz` (positive pitch
-    raises the front)."""
-    wxyz = np.array([layout.pitch_wxyz(p) for p in np.atleast_1d(pitch_rad)])
-    return wxyz[:, [1, 2, 3, 0]]
-
-
 def log_description(rec: rr.RecordingStream, scene: Scene, *, height_scale: float,
                     strain_scale: float) -> None:
     text = layout.headline(scene) + (
@@ -87,31 +80,33 @@ def log_damage(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) ->
 
 
 def log_vehicle(rec: rr.RecordingStream, scene: Scene, *, height_scale: float) -> None:
-    """Bodies and wheels: shapes static, one transform per frame (heights scaled)."""
+    """Bodies and wheels as the viewer draws them (:mod:`roadviz.viz.layout`): shapes
+    static, one transform per frame (heights scaled)."""
     d = scene.drawing
     t = rr.TimeColumn("time", duration=scene.t_s)
+    frames = range(scene.n_frames)
     for b, name in enumerate(scene.body_names):
-        rear, front = scene.body_extent_m[b]
         path = f"world/vehicle/{name}"
-        centre = [0.5 * (rear + front), 0.0, 0.5 * d.body_height_m]
-        rec.log(path, rr.Boxes3D(centers=[centre],
-                                 half_sizes=[[0.5 * (front - rear), 0.5 * d.track_m + 0.3,
-                                              0.5 * d.body_height_m]],
+        centre, dims = layout.body_box(scene, b)
+        rec.log(path, rr.Boxes3D(centers=[centre], half_sizes=[0.5 * dims],
                                  colors=[[170, 175, 185]], fill_mode="solid"), static=True)
-        pos = np.stack([scene.body_x_m[b], np.zeros(scene.n_frames),
-                        d.deck_height_m + height_scale * scene.body_z_m[b]], axis=1)
-        rec.send_columns(path, indexes=[t], columns=rr.Transform3D.columns(
-            translation=pos, quaternion=pitch_quaternions(height_scale * scene.body_pitch_rad[b])))
+        poses = [layout.body_pose(scene, b, k, height_scale=height_scale) for k in frames]
+        pos = np.array([p for p, _ in poses])
+        xyzw = np.array([q for _, q in poses])[:, [1, 2, 3, 0]]  # Rerun's order
+        rec.send_columns(path, indexes=[t],
+                         columns=rr.Transform3D.columns(translation=pos, quaternion=xyzw))
+    wheels = np.array([layout.wheel_positions(scene, k, height_scale=height_scale)
+                       for k in frames])  # [n_frames, n_axles, 2 sides, 3]
+    half = 0.5 * d.track_m
     for i, _ in enumerate(scene.axle_names):
         path = f"world/vehicle/axle_{i}"
-        half = 0.5 * d.track_m
         rec.log(f"{path}/tyre", rr.Cylinders3D(
-            lengths=[0.3, 0.3], radii=[d.wheel_radius_m] * 2, centers=[[0, half, 0], [0, -half, 0]],
+            lengths=[layout.TYRE_WIDTH_M] * 2, radii=[d.wheel_radius_m] * 2,
+            centers=[[0, half, 0], [0, -half, 0]],
             rotation_axis_angles=[rr.RotationAxisAngle(axis=[1, 0, 0], radians=np.pi / 2)] * 2,
             colors=[[30, 30, 30]]), static=True)
-        pos = np.stack([scene.axle_x_m[i], np.zeros(scene.n_frames),
-                        d.wheel_radius_m + height_scale * scene.axle_z_m[i]], axis=1)
-        rec.send_columns(path, indexes=[t], columns=rr.Transform3D.columns(translation=pos))
+        rec.send_columns(path, indexes=[t], columns=rr.Transform3D.columns(
+            translation=wheels[:, i].mean(axis=1)))  # the axle: midway between its wheels
 
 
 def log_strain(rec: rr.RecordingStream, scene: Scene, *, strain_scale: float) -> None:
